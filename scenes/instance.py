@@ -1,0 +1,149 @@
+"""Category instances: watertight visual parts, primitive collision, mass, canonical frame.
+
+An `ObjectInstance` is a deterministic function of (category, instance seed).
+Everything is expressed in the object's canonical NOCS frame (DESIGN.md): origin
+at the centre of the tight axis-aligned box of the upright object, +y up.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import trimesh
+
+CATEGORIES = ("bottle", "bowl", "camera", "can", "laptop", "mug")
+"""The six NOCS categories, in NOCS order: the index is the category id."""
+SYMMETRIC_CATEGORIES = frozenset({"bottle", "bowl", "can"})
+"""Categories symmetric about their canonical y axis (mugs only when the handle is hidden)."""
+LYING_CATEGORIES = frozenset({"bottle", "can"})
+"""Categories that may rest on their side."""
+
+
+class UnknownCategory(ValueError):
+    """A category name outside `CATEGORIES`."""
+
+
+def category_id(category: str) -> int:
+    """NOCS id (0-5) of a category name."""
+    check_category(category)
+    return CATEGORIES.index(category)
+
+
+def check_category(category: str) -> str:
+    if category not in CATEGORIES:
+        raise UnknownCategory(
+            f"unknown category {category!r}; choose from {', '.join(CATEGORIES)}")
+    return category
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """One collision primitive in the canonical frame, with MuJoCo's size semantics."""
+
+    kind: Literal["box", "cylinder", "capsule"]
+    size: tuple[float, ...]
+    """box: half extents (3); cylinder and capsule: (radius, half length along local z)."""
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    """Orientation (w, x, y, z) of the primitive's local frame."""
+
+
+@dataclass(frozen=True)
+class Part:
+    """A named watertight visual mesh (the mug's ``handle`` is one)."""
+
+    name: str
+    mesh: trimesh.Trimesh
+    rgba: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class ObjectInstance:
+    """A procedural object, centred in its canonical frame."""
+
+    category: str
+    seed: int
+    parts: tuple[Part, ...]
+    collision: tuple[Primitive, ...]
+    mass_kg: float
+    friction: float
+    shininess: float = 0.3
+    """Material shininess in [0, 1] (inverse roughness)."""
+    params: dict = field(default_factory=dict, compare=False)
+    """The shape parameters drawn from the seed, for inspection."""
+
+    @property
+    def size(self) -> np.ndarray:
+        """Metric extents (x, y, z) of the canonical bounding box (m)."""
+        lo, hi = _bounds(self.parts)
+        return hi - lo
+
+    @property
+    def scale(self) -> float:
+        """NOCS scale: the diagonal of the bounding box (m)."""
+        return float(np.linalg.norm(self.size))
+
+    @property
+    def symmetric(self) -> bool:
+        return self.category in SYMMETRIC_CATEGORIES
+
+    def mesh(self) -> trimesh.Trimesh:
+        """All visual parts as one mesh (canonical frame)."""
+        return trimesh.util.concatenate([p.mesh for p in self.parts])
+
+    def part(self, name: str) -> Part:
+        return next(p for p in self.parts if p.name == name)
+
+
+def _bounds(parts: tuple[Part, ...]) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.min([p.mesh.bounds[0] for p in parts], axis=0)
+    hi = np.max([p.mesh.bounds[1] for p in parts], axis=0)
+    return lo, hi
+
+
+def centred(category: str, seed: int, parts: list[Part], collision: list[Primitive],
+            **kwargs) -> ObjectInstance:
+    """Shifts parts and primitives so the bounding-box centre is the origin."""
+    lo, hi = _bounds(tuple(parts))
+    centre = (lo + hi) / 2.0
+    moved_parts = []
+    for p in parts:
+        mesh = p.mesh.copy()
+        mesh.apply_translation(-centre)
+        moved_parts.append(Part(p.name, mesh, p.rgba))
+    moved_prims = [Primitive(c.kind, c.size, tuple(np.asarray(c.pos) - centre), c.quat)
+                   for c in collision]
+    return ObjectInstance(category, seed, tuple(moved_parts), tuple(moved_prims), **kwargs)
+
+
+Generator = Callable[[int], ObjectInstance]
+_GENERATORS: dict[str, Generator] = {}
+
+
+def register(category: str) -> Callable[[Generator], Generator]:
+    """Decorator that registers a category's generator ``seed -> ObjectInstance``."""
+
+    def wrap(fn: Generator) -> Generator:
+        _GENERATORS[check_category(category)] = fn
+        return fn
+
+    return wrap
+
+
+@functools.lru_cache(maxsize=256)
+def make_instance(category: str, seed: int) -> ObjectInstance:
+    """The instance of ``category`` drawn from ``seed`` (deterministic; memoised, so treat its
+    meshes as read-only)."""
+    check_category(category)
+    import scenes.categories  # noqa: F401  (registers the generators)
+
+    return _GENERATORS[category](int(seed))
+
+
+def instance_rng(category: str, seed: int) -> np.random.Generator:
+    """The generator of one instance's shape parameters; distinct per category."""
+    return np.random.default_rng([int(seed), category_id(category)])

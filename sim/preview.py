@@ -1,0 +1,37 @@
+"""A side-by-side picture of a frame: RGB, colourised depth, instance masks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from scenes.files import atomic_write
+
+
+def colourise_depth(depth: np.ndarray) -> np.ndarray:
+    """(H, W) metres -> (H, W, 3) uint8, near = bright; no return = black."""
+    valid = depth > 0
+    out = np.zeros(depth.shape + (3,), np.uint8)
+    if valid.any():
+        lo, hi = np.percentile(depth[valid], [1, 99])
+        t = 1.0 - np.clip((depth - lo) / max(hi - lo, 1e-6), 0, 1)
+        ramp = np.stack([t, t ** 2, 0.4 + 0.6 * t ** 4], axis=-1)  # dark blue -> yellow-white
+        out[valid] = (255 * ramp[valid]).astype(np.uint8)
+    return out
+
+
+def colourise_instances(instances: np.ndarray) -> np.ndarray:
+    """(H, W) object ids (-1 background) -> (H, W, 3) uint8, one fixed colour per id."""
+    palette = (np.random.default_rng(3).uniform(60, 255, (256, 3))).astype(np.uint8)
+    out = palette[np.mod(instances, 256)]
+    out[instances < 0] = 0
+    return out
+
+
+def save_preview(path: str | Path, frame) -> Path:
+    """Writes RGB | depth | instances as one PNG."""
+    strip = np.concatenate([frame.rgb, colourise_depth(frame.depth),
+                            colourise_instances(frame.instances)], axis=1)
+    return atomic_write(path, lambda p: Image.fromarray(strip).save(p))

@@ -1,0 +1,256 @@
+"""The MuJoCo world: a table, the Panda at the origin facing +x, category objects, a camera.
+
+Built on MjSpec from a `scenes.layout` list of placements. Object bodies carry
+their canonical NOCS frame (origin at the box centre, +y up), so an object's
+body pose *is* T_world_obj of DESIGN.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from scenes.categories.mug import HANDLE_PART
+from scenes.instance import ObjectInstance, Primitive, make_instance
+from scenes.layout import Placement
+from sim.camera import CameraConfig, look_at, mujoco_camera_rotation, opencv_pose_from_mujoco
+from sim.robot import (
+    HOME_QPOS,
+    MAX_FINGER_OPENING_M,
+    GripperConfig,
+    arm_qpos_addresses,
+    finger_qpos_addresses,
+    panda_spec,
+)
+
+CAMERA_NAME = "view"
+TABLE_GEOM = "table"
+VISUAL_GROUP, COLLISION_GROUP = 2, 3
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """The simulated world around the objects."""
+
+    timestep: float = 0.002
+    """Physics step (s); control runs at 100 Hz on 5 substeps."""
+    table_half_extents: tuple[float, float, float] = (0.65, 0.6, 0.02)
+    """Half size of the table box (m); its top is the plane z = 0."""
+    table_center_x: float = 0.35
+    """Table centre along x (m): the robot base stands on it at the origin."""
+    settle_s: float = 1.5
+    """Simulated time objects fall and settle for before any frame counts (s)."""
+    drop_height: float = 0.002
+    """Gap between an object and the table before settling (m)."""
+    impratio: float = 10.0
+    """Frictional-to-normal impedance ratio; with an elliptic cone it stops grasped objects
+    turning in the fingers (GRASP-NOTES.md)."""
+    shadows: bool = False
+    """Cast shadows: ~5x slower RGB on this machine's software renderer."""
+    robot: bool = True
+    """Include the Panda; object-only worlds check instances fast."""
+    camera: CameraConfig = CameraConfig()
+    gripper: GripperConfig = GripperConfig()
+
+
+@dataclass
+class SceneObject:
+    """An object in the world, with the MuJoCo ids that find it."""
+
+    id: int
+    placement: Placement
+    instance: ObjectInstance
+    body_id: int = -1
+    qpos_adr: int = -1
+    dof_adr: int = -1
+    geom_ids: list[int] = field(default_factory=list)
+    handle_geom_ids: list[int] = field(default_factory=list)
+
+    @property
+    def category(self) -> str:
+        return self.instance.category
+
+
+def placement_pose(placement: Placement, instance: ObjectInstance, table_z: float,
+                   drop: float) -> np.ndarray:
+    """T_world_obj (4, 4) of an object resting as ``placement`` says, ``drop`` above the table."""
+    c, s = np.cos(placement.yaw), np.sin(placement.yaw)
+    pose = np.eye(4)
+    if placement.lying:
+        # Canonical x up, y along the heading: the revolved body rests on its side.
+        pose[:3, :3] = np.array([[0.0, c, -s], [0.0, s, c], [1.0, 0.0, 0.0]])
+        half_height = instance.size[0] / 2
+    else:
+        # Canonical y up, x along the heading.
+        pose[:3, :3] = np.array([[c, 0.0, s], [s, 0.0, -c], [0.0, 1.0, 0.0]])
+        half_height = instance.size[1] / 2
+    pose[:3, 3] = [placement.x, placement.y, table_z + half_height + drop]
+    return pose
+
+
+def _wxyz(matrix: np.ndarray) -> list[float]:
+    x, y, z, w = Rotation.from_matrix(matrix).as_quat()
+    return [w, x, y, z]
+
+
+class World:
+    """A compiled world with its objects; `World.build` settles it."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, objects: list[SceneObject],
+                 config: WorldConfig):
+        self.model, self.data, self.objects, self.config = model, data, objects, config
+        self.camera_id = model.camera(CAMERA_NAME).id
+        self.table_geom_id = model.geom(TABLE_GEOM).id
+        self.geom_to_object = np.full(model.ngeom, -1, dtype=np.int32)
+        for obj in objects:
+            self.geom_to_object[obj.geom_ids] = obj.id
+        self.has_robot = config.robot
+        self.arm_qpos_adr = arm_qpos_addresses(model) if config.robot else np.zeros(0, int)
+        self.finger_qpos_adr = finger_qpos_addresses(model) if config.robot else np.zeros(0, int)
+
+    # -- construction -----------------------------------------------------------------
+    @classmethod
+    def build(cls, placements: list[Placement], config: WorldConfig = WorldConfig(),
+              settle: bool = True) -> World:
+        """Compiles the world for ``placements``, homes the robot and settles the objects."""
+        instances = [make_instance(p.category, p.instance_seed) for p in placements]
+        spec = cls._spec(placements, instances, config)
+        model = spec.compile()
+        data = mujoco.MjData(model)
+        objects = [SceneObject(i, p, inst) for i, (p, inst) in
+                   enumerate(zip(placements, instances, strict=True))]
+        for obj in objects:
+            body = model.body(f"object_{obj.id}")
+            obj.body_id = body.id
+            joint = model.joint(f"object_{obj.id}_free")
+            obj.qpos_adr, obj.dof_adr = int(joint.qposadr[0]), int(joint.dofadr[0])
+            for g in range(model.ngeom):
+                if model.geom_bodyid[g] == body.id and model.geom_group[g] == VISUAL_GROUP:
+                    obj.geom_ids.append(g)
+                    if model.geom(g).name.endswith(f"_{HANDLE_PART}"):
+                        obj.handle_geom_ids.append(g)
+        world = cls(model, data, objects, config)
+        world.home()
+        if settle:
+            world.settle()
+        return world
+
+    @staticmethod
+    def _spec(placements, instances, config: WorldConfig) -> mujoco.MjSpec:
+        spec = panda_spec(config.gripper) if config.robot else mujoco.MjSpec()
+        spec.option.timestep = config.timestep
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        spec.option.impratio = config.impratio
+        spec.visual.global_.offwidth = max(config.camera.width, 640)
+        spec.visual.global_.offheight = max(config.camera.height, 480)
+        spec.visual.quality.shadowsize = 2048 if config.shadows else 0
+        spec.stat.center = [0.45, 0.0, 0.2]
+        spec.stat.extent = 1.2
+        spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
+        spec.visual.headlight.ambient = [0.15, 0.15, 0.15]
+        for light in spec.lights:  # the Menagerie's own top light
+            light.castshadow = config.shadows
+        world = spec.worldbody
+        hx, hy, hz = config.table_half_extents
+        spec.add_material(name="table", rgba=[0.62, 0.56, 0.5, 1.0], specular=0.1)
+        spec.add_material(name="floor", rgba=[0.25, 0.27, 0.3, 1.0])
+        world.add_geom(name=TABLE_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX,
+                       size=[hx, hy, hz], pos=[config.table_center_x, 0.0, -hz],
+                       material="table", friction=[0.8, 0.01, 0.001])
+        world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
+                       pos=[0, 0, -0.75], material="floor", contype=0, conaffinity=0)
+        for k, (pos, direction) in enumerate([((1.2, -0.8, 2.0), (-0.4, 0.3, -1.0)),
+                                              ((-0.5, 1.0, 1.8), (0.4, -0.4, -1.0))]):
+            world.add_light(name=f"key_{k}", pos=pos, dir=direction, castshadow=config.shadows,
+                            diffuse=[0.4, 0.4, 0.4], specular=[0.2, 0.2, 0.2],
+                            type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+        cam = config.camera
+        T = look_at(cam.eye, cam.target)
+        world.add_camera(name=CAMERA_NAME, pos=T[:3, 3],
+                         quat=_wxyz(mujoco_camera_rotation(T)), fovy=cam.fovy_deg)
+        for i, (placement, inst) in enumerate(zip(placements, instances, strict=True)):
+            _add_object(spec, i, placement, inst, config)
+        return spec
+
+    # -- state ------------------------------------------------------------------------
+    def home(self) -> None:
+        """Arm at its home posture, gripper open, servos holding it."""
+        if not self.has_robot:
+            mujoco.mj_forward(self.model, self.data)
+            return
+        self.data.qpos[self.arm_qpos_adr] = HOME_QPOS
+        self.data.qpos[self.finger_qpos_adr] = MAX_FINGER_OPENING_M
+        self.data.ctrl[:7] = HOME_QPOS
+        self.data.ctrl[7] = MAX_FINGER_OPENING_M
+        mujoco.mj_forward(self.model, self.data)
+
+    def settle(self, max_s: float | None = None) -> float:
+        """Steps physics until the objects rest (or ``max_s``); returns the simulated time."""
+        max_s = self.config.settle_s if max_s is None else max_s
+        steps = int(round(max_s / self.model.opt.timestep))
+        for k in range(steps):
+            mujoco.mj_step(self.model, self.data)
+            t = (k + 1) * self.model.opt.timestep
+            if k % 25 == 24 and t > 0.3 and self.max_object_speed() < 1e-3:
+                return t
+        return steps * self.model.opt.timestep
+
+    def max_object_speed(self) -> float:
+        """Largest linear (m/s) or angular (rad/s, x 0.1 m) speed among the objects."""
+        if not self.objects:
+            return 0.0
+        speeds = [np.abs(self.data.qvel[o.dof_adr:o.dof_adr + 6]) * [1, 1, 1, .1, .1, .1]
+                  for o in self.objects]
+        return float(np.max(speeds))
+
+    def T_world_obj(self, obj: SceneObject) -> np.ndarray:
+        """Current pose (4, 4) of an object's canonical frame in the world."""
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.xmat[obj.body_id].reshape(3, 3)
+        pose[:3, 3] = self.data.xpos[obj.body_id]
+        return pose
+
+    def set_camera(self, T_world_cam: np.ndarray) -> None:
+        """Moves the view camera to an OpenCV pose T_world_cam (4, 4)."""
+        self.model.cam_pos[self.camera_id] = T_world_cam[:3, 3]
+        self.model.cam_quat[self.camera_id] = _wxyz(mujoco_camera_rotation(T_world_cam))
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
+
+    def T_world_cam(self) -> np.ndarray:
+        """Current OpenCV pose (4, 4) of the view camera."""
+        return opencv_pose_from_mujoco(self.data.cam_xpos[self.camera_id],
+                                       self.data.cam_xmat[self.camera_id])
+
+
+def _add_object(spec: mujoco.MjSpec, i: int, placement: Placement, inst: ObjectInstance,
+                config: WorldConfig) -> None:
+    pose = placement_pose(placement, inst, 0.0, config.drop_height)
+    body = spec.worldbody.add_body(name=f"object_{i}", pos=pose[:3, 3], quat=_wxyz(pose[:3, :3]))
+    body.add_freejoint(name=f"object_{i}_free")
+    # Mass from the watertight visual meshes with exact inertia: MuJoCo's
+    # default (convex hull) over-estimated a mug's mass ~5x.
+    density = inst.mass_kg / sum(p.mesh.volume for p in inst.parts)
+    for part in inst.parts:
+        name = f"object_{i}_{part.name}"
+        spec.add_mesh(name=name, uservert=part.mesh.vertices.astype(np.float32).ravel(),
+                      userface=part.mesh.faces.astype(np.int32).ravel(),
+                      inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_EXACT)
+        spec.add_material(name=name, rgba=list(part.rgba), shininess=inst.shininess,
+                          specular=0.3 * inst.shininess)
+        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, material=name,
+                      contype=0, conaffinity=0, group=VISUAL_GROUP, density=density)
+    for k, prim in enumerate(inst.collision):
+        body.add_geom(name=f"object_{i}_collision_{k}", **_primitive_geom(prim),
+                      group=COLLISION_GROUP, density=0.0, condim=4,
+                      friction=[inst.friction, 0.01, 0.001], rgba=[0.8, 0.2, 0.2, 0.4])
+
+
+def _primitive_geom(prim: Primitive) -> dict:
+    kind = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+            "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}[prim.kind]
+    size = list(prim.size) + [0.0] * (3 - len(prim.size))
+    return dict(type=kind, size=size, pos=list(prim.pos), quat=list(prim.quat))
