@@ -34,6 +34,7 @@ test: setup
 
 bench: setup
 	$(PY) -m benchmarks.sim
+	$(PY) -m benchmarks.perception_speed
 
 lint: setup
 	$(VENV)/bin/ruff check .

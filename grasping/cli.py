@@ -88,16 +88,183 @@ class Render(SceneArgs):
               f" -> {self.out}/{{rgb.png,depth.npy,instances.png,scene.json,preview.png}}")
 
 
-COMMANDS = {"render": Render}
+@dataclass
+class GenData:
+    """Render per-object training samples into compressed, resumable shards."""
+
+    out: Path
+    """Output folder (shards + meta.json); an interrupted run resumes where it stopped."""
+    split: Split = "train"
+    """Instance and scene seeds to draw from."""
+    frames: int = 1000
+    """Number of rendered frames."""
+    views_per_scene: int = 4
+    """Camera viewpoints per built scene."""
+    crop_size: int = 64
+    """Side (px) of the RGB crop stored per object (the paper preset uses 224)."""
+    depth_noise: bool = True
+    """Apply the depth-sensor noise model."""
+
+    def run(self) -> None:
+        from perception.data import GenConfig, generate
+
+        if self.frames < 1:
+            raise CommandError(f"--frames must be at least 1, got {self.frames}")
+        start = time.perf_counter()
+        config = GenConfig(split=self.split, frames=self.frames,
+                           views_per_scene=self.views_per_scene, crop_size=self.crop_size,
+                           depth_noise=self.depth_noise)
+        shards = generate(config, self.out)
+        print(f"{len(shards)} shards of {self.split} data in {self.out}"
+              f" ({time.perf_counter() - start:.0f} s)")
+
+
+@dataclass
+class Train:
+    """Train INKL-Pose on gen-data shards (resumes when RUN holds a run)."""
+
+    data: Path
+    """gen-data folder of the training split."""
+    out: Path
+    """Run folder: last/ checkpoint, train_state.pt, log.csv, val.csv, training.png."""
+    preset: Literal["cpu", "paper"] = "cpu"
+    """Model preset."""
+    val: Path | None = None
+    """gen-data folder of the validation split, for periodic metrics."""
+    hours: float = 4.0
+    """Training wall-time budget, summed over resumes."""
+    max_steps: int | None = None
+    """Stop after this many steps."""
+    batch_size: int = 32
+    """Objects per step."""
+    seed: int = 0
+    """Seeds sampling, augmentation and initialisation."""
+    threads: int = 2
+    """torch CPU threads (1 while another job, e.g. gen-data, uses the other core)."""
+
+    def run(self) -> None:
+        _preload_tcmalloc()
+        from perception.train import TrainConfig, train
+
+        for folder in [self.data] + ([self.val] if self.val else []):
+            if not (folder / "meta.json").is_file():
+                raise CommandError(f"{folder} is not a gen-data folder (no meta.json);"
+                                   " write one with `inkl-grasp gen-data --out`")
+        config = TrainConfig(preset=self.preset, hours=self.hours, max_steps=self.max_steps,
+                             batch_size=self.batch_size, seed=self.seed, threads=self.threads)
+        last = train(config, self.data, self.out, self.val, command=" ".join(sys.argv))
+        print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")
+
+
+def load_estimator(name: str, checkpoint: Path | None):
+    """The pose estimator called ``name``: the learned one (from ``checkpoint``) or geometric."""
+    if name == "geometric":
+        from perception.baseline import GeometricBaseline
+
+        return GeometricBaseline()
+    from perception.estimator import PoseEstimator
+
+    return PoseEstimator.from_checkpoint(checkpoint)
+
+
+@dataclass
+class Estimate:
+    """Estimate the pose and size of every object of a rendered frame."""
+
+    frame: Path
+    """Frame folder written by `inkl-grasp render`."""
+    out: Path
+    """Output JSON file."""
+    estimator: Literal["inkl-pose", "geometric"] = "inkl-pose"
+    """Learned INKL-Pose or the geometric baseline."""
+    checkpoint: Path | None = None
+    """Checkpoint folder (default: the shipped one)."""
+
+    def run(self) -> None:
+        import json
+
+        import numpy as np
+
+        from perception.estimator import Detection
+        from scenes.files import atomic_write_text
+        from sim.frame_files import load_frame
+
+        frame = load_frame(self.frame)
+        objects = frame.scene["objects"]
+        detections = [Detection(frame.instances == o["id"], o["category"]) for o in objects]
+        est = load_estimator(self.estimator, self.checkpoint)
+        start = time.perf_counter()
+        estimates = est.estimate(frame.rgb, frame.depth, frame.K, detections)
+        seconds = time.perf_counter() - start
+        record = {"estimator": self.estimator,
+                  "checkpoint": str(getattr(est, "checkpoint", None) or ""),
+                  "estimates": [{"object_id": o["id"], **e.to_json()}
+                                for o, e in zip(objects, estimates, strict=True)]}
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.out, json.dumps(record, indent=1))
+        valid = sum(e.valid for e in estimates)
+        print(f"{valid}/{len(estimates)} objects estimated in {seconds * 1000:.0f} ms"
+              f" -> {self.out}")
+        for o, e in zip(objects, estimates, strict=True):
+            t_err = np.linalg.norm(np.asarray(o["t_cam"]) - e.t) * 100 if e.valid else np.nan
+            print(f"  {o['id']}: {o['category']:7s} {'ok' if e.valid else e.reason}"
+                  f"  |t - t_gt| = {t_err:.1f} cm")
+
+
+@dataclass
+class EvalPose:
+    """NOCS metrics of the estimator, the geometric baseline and an oracle on rendered frames."""
+
+    out: Path
+    """Metrics JSON file; a markdown table is written beside it (.md)."""
+    split: Split = "test"
+    """Held-out split to render frames from."""
+    frames: int = 600
+    """Rendered frames (about 3.5 objects each)."""
+    checkpoint: Path | None = None
+    """Checkpoint folder (default: the shipped one)."""
+
+    def run(self) -> None:
+        import json
+
+        from perception.evaluate import evaluate, report
+        from scenes.files import atomic_write_text
+
+        if self.frames < 1:
+            raise CommandError(f"--frames must be at least 1, got {self.frames}")
+        est = load_estimator("inkl-pose", self.checkpoint)
+        summary = evaluate(est, self.frames, self.split)
+        summary["checkpoint"] = str(est.checkpoint)
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.out, json.dumps(summary, indent=1))
+        table = report(summary, est.checkpoint)
+        atomic_write_text(self.out.with_suffix(".md"), table)
+        print(table)
+
+
+def _preload_tcmalloc() -> None:
+    """Re-executes under tcmalloc (~1.5x faster CPU training steps, half the peak memory)."""
+    import glob
+
+    libs = glob.glob("/usr/lib/*/libtcmalloc_minimal.so.4")
+    if libs and "tcmalloc" not in os.environ.get("LD_PRELOAD", ""):
+        env = dict(os.environ, LD_PRELOAD=libs[0])
+        os.execve(sys.executable, [sys.executable, "-m", "grasping.cli", *sys.argv[1:]], env)
+
+
+COMMANDS = {"render": Render, "estimate": Estimate, "gen-data": GenData, "train": Train,
+            "eval-pose": EvalPose}
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:
+    from perception.checkpoint import BadCheckpoint
+    from perception.data import BadShard
     from scenes.instance import UnknownCategory
     from scenes.layout import LayoutError
     from sim.menagerie import MenagerieMissing
     from sim.render import NoGLContext
 
-    return (UnknownCategory, LayoutError, MenagerieMissing, NoGLContext,
+    return (UnknownCategory, LayoutError, BadShard, BadCheckpoint, MenagerieMissing, NoGLContext,
             PermissionError, FileNotFoundError)
 
 

@@ -198,6 +198,18 @@ class World:
                 return t
         return steps * self.model.opt.timestep
 
+    def randomize_appearance(self, rng: np.random.Generator) -> None:
+        """Random light directions and strengths and a random table colour (data generation)."""
+        model = self.model
+        for light in range(model.nlight):
+            direction = np.array([rng.uniform(-0.7, 0.7), rng.uniform(-0.7, 0.7), -1.0])
+            model.light_dir[light] = direction / np.linalg.norm(direction)
+            model.light_diffuse[light] = rng.uniform(0.15, 0.55)
+        model.vis.headlight.diffuse[:] = rng.uniform(0.15, 0.5)
+        model.vis.headlight.ambient[:] = rng.uniform(0.05, 0.25)
+        table = model.geom_matid[self.table_geom_id]
+        model.mat_rgba[table, :3] = rng.uniform([0.2, 0.2, 0.2], [0.9, 0.85, 0.8])
+
     def max_object_speed(self) -> float:
         """Largest linear (m/s) or angular (rad/s, x 0.1 m) speed among the objects."""
         if not self.objects:

@@ -1,0 +1,95 @@
+"""Checkpoints: safetensors weights plus a JSON of the model config and data conventions.
+
+Loading never executes code from a file: weights come from safetensors, the
+configuration from JSON, and the resume state (optimizer, RNG) through
+``torch.load(weights_only=True)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+from perception.config import EncoderConfig, ModelConfig
+from perception.model import INKLPose
+from scenes.files import atomic_write, atomic_write_text
+
+WEIGHTS, CONFIG = "model.safetensors", "config.json"
+CHECKPOINT_FORMAT = 1
+
+
+class BadCheckpoint(ValueError):
+    """A checkpoint that is missing, corrupted, or does not match its config."""
+
+
+def config_to_dict(config: ModelConfig) -> dict:
+    return dataclasses.asdict(config)
+
+
+def config_from_dict(d: dict) -> ModelConfig:
+    """Inverse of `config_to_dict`; unknown keys are an error, not silently dropped."""
+    d = dict(d)
+    enc = dict(d.pop("encoder", {}))
+    for key in ("sa_centres", "sa_widths"):
+        if key in enc:
+            enc[key] = tuple(enc[key])
+    try:
+        return ModelConfig(**d, encoder=EncoderConfig(**enc))
+    except TypeError as err:
+        raise BadCheckpoint(f"config does not describe an INKL-Pose model ({err})") from err
+
+
+def save_checkpoint(folder: str | Path, model: INKLPose, conventions: dict[str, Any],
+                    info: dict[str, Any] | None = None) -> Path:
+    """Writes ``model.safetensors`` and ``config.json`` into ``folder``, atomically each.
+
+    Args:
+        conventions: how the inputs were made (points, crop size, symmetric
+            canonicalisation...), checked again at load time.
+        info: anything to record (training command, samples seen, metrics).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().contiguous().clone() for k, v in model.state_dict().items()}
+    atomic_write(folder / WEIGHTS, lambda p: save_file(state, str(p)))
+    meta = {"format": CHECKPOINT_FORMAT, "model": config_to_dict(model.config),
+            "conventions": conventions, "info": info or {}}
+    atomic_write_text(folder / CONFIG, json.dumps(meta, indent=1))
+    return folder
+
+
+def load_checkpoint(folder: str | Path) -> tuple[INKLPose, dict]:
+    """The model (eval mode) and the config JSON of a checkpoint folder."""
+    folder = Path(folder)
+    for name in (WEIGHTS, CONFIG):
+        if not (folder / name).is_file():
+            raise BadCheckpoint(f"checkpoint {folder} has no {name}; train one with"
+                                " `inkl-grasp train` or pass the folder that holds it")
+    try:
+        meta = json.loads((folder / CONFIG).read_text())
+    except json.JSONDecodeError as err:
+        raise BadCheckpoint(f"{folder / CONFIG} is not valid JSON ({err})") from err
+    if meta.get("format") != CHECKPOINT_FORMAT or "model" not in meta:
+        raise BadCheckpoint(f"{folder / CONFIG} is not an inkl-grasp checkpoint config")
+    model = INKLPose(config_from_dict(meta["model"]))
+    try:
+        state = load_file(str(folder / WEIGHTS))
+    except (SafetensorError, OSError) as err:
+        raise BadCheckpoint(f"{folder / WEIGHTS} is corrupted or cut off ({err})") from err
+    expected = model.state_dict()
+    missing = sorted(set(expected) - set(state))
+    unexpected = sorted(set(state) - set(expected))
+    wrong = sorted(k for k in set(expected) & set(state) if expected[k].shape != state[k].shape)
+    if missing or unexpected or wrong:
+        what = (f"missing {missing[0]}" if missing else f"unexpected {unexpected[0]}"
+                if unexpected else f"{wrong[0]} has shape {tuple(state[wrong[0]].shape)},"
+                f" config says {tuple(expected[wrong[0]].shape)}")
+        raise BadCheckpoint(f"weights in {folder} do not match its config.json ({what})")
+    model.load_state_dict(state)
+    model.eval()
+    return model, meta

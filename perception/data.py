@@ -1,0 +1,217 @@
+"""Rendered training data: per-object samples in compressed, resumable shards.
+
+Shard ``k`` of a split holds the objects seen in frames ``[k F, (k+1) F)``,
+where F is ``frames_per_shard``; each frame is a deterministic function of its
+index (scene seed, camera, lights, noise), so generation resumes by skipping
+shards that are already complete, and a rerun writes the same data. A shard is
+written to a temporary file and renamed: it is either whole or absent.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import zipfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from perception.preprocess import InvalidObject, prepare_object
+from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
+from scenes.instance import SYMMETRIC_CATEGORIES, category_id
+from scenes.layout import sample_layout
+
+FORMAT_VERSION = 1
+ARRAYS = ("points", "rgb", "pixel_index", "nocs", "R", "t", "size", "category", "symmetric",
+          "handle_visible", "frame", "object_id", "instance_seed")
+
+
+class BadShard(ValueError):
+    """A shard that is cut off, corrupted or of another format."""
+
+
+@dataclass(frozen=True)
+class GenConfig:
+    """What `generate` renders."""
+
+    split: str = "train"
+    """Instance and scene seeds to draw from: train, val or test."""
+    frames: int = 1000
+    """Number of rendered frames (views)."""
+    views_per_scene: int = 4
+    """Camera viewpoints rendered per built scene (building costs more than rendering)."""
+    frames_per_shard: int = 64
+    """Frames per shard file: the unit of resumption."""
+    max_objects: int = 6
+    """Scenes hold 1 to this many objects."""
+    n_points: int = 1024
+    """Depth points sampled per object."""
+    crop_size: int = 64
+    """Side (px) of the square RGB crop stored per object."""
+    depth_noise: bool = True
+    """Apply the depth-sensor noise model."""
+    min_points: int = 64
+    """Objects with fewer valid depth pixels (mostly hidden) are left out of the data."""
+
+
+def frame_seed(split: str, frame: int) -> int:
+    """Deterministic seed of one frame's randomness (distinct per split)."""
+    return int(np.random.SeedSequence([frame, ("train", "val", "test").index(split), 11])
+               .generate_state(1)[0])
+
+
+def shard_path(out: Path, index: int) -> Path:
+    return out / f"shard_{index:05d}.npz"
+
+
+def generate(config: GenConfig, out: str | Path, progress: bool = True) -> list[Path]:
+    """Renders ``config.frames`` frames into shards under ``out``, skipping complete shards."""
+    out = ensure_writable_dir(out)
+    meta_path = out / "meta.json"
+    meta = {"format": FORMAT_VERSION, **asdict(config)}
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        same = {k: v for k, v in old.items() if k != "frames"} == \
+               {k: v for k, v in meta.items() if k != "frames"}
+        if not same:
+            raise BadShard(f"{out} holds data generated with other settings ({meta_path});"
+                           " use another --out")
+    atomic_write_text(meta_path, json.dumps(meta, indent=1))
+    n_shards = -(-config.frames // config.frames_per_shard)
+    todo = [k for k in range(n_shards) if not _shard_complete(shard_path(out, k))]
+    total = sum(min(config.frames_per_shard, config.frames - k * config.frames_per_shard)
+                for k in todo)
+    bar = tqdm(total=total, unit="frame", disable=not progress,
+               desc=f"gen-data {config.split}")
+    start, samples = time.perf_counter(), 0
+    for k in todo:
+        rows: dict[str, list] = {name: [] for name in ARRAYS}
+        first = k * config.frames_per_shard
+        last = min(first + config.frames_per_shard, config.frames)
+        for frame, world, view in iter_frames(config.split, range(first, last),
+                                              config.views_per_scene, config.max_objects,
+                                              config.depth_noise):
+            samples += _collect(rows, world, view, frame, config,
+                                np.random.default_rng(frame_seed(config.split, frame) + 1))
+            bar.update(1)
+            rate = (frame + 1 - first) / max(time.perf_counter() - start, 1e-9)
+            bar.set_postfix(samples=samples, fps=f"{rate:.1f}")
+        _write_shard(shard_path(out, k), rows)
+        start = time.perf_counter()
+    bar.close()
+    return [shard_path(out, k) for k in range(n_shards)]
+
+
+def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects: int = 6,
+                depth_noise: bool = True):
+    """Yields (frame index, world, rendered view) for each frame of ``frames``.
+
+    Frames are grouped by ``views_per_scene``: a scene is built (and its lights
+    and table colour drawn) at the first frame of each group and seen from a
+    random viewpoint per frame. Everything follows from the frame indices.
+    """
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from sim.camera import random_viewpoint
+    from sim.depth_noise import add_depth_noise
+    from sim.render import FrameRenderer
+    from sim.world import World
+
+    frame = frames.start
+    while frame < frames.stop:
+        rng = np.random.default_rng(frame_seed(split, frame))
+        n_objects = int(rng.integers(1, max_objects + 1))
+        world = World.build(sample_layout(frame_seed(split, frame) % (1 << 30), n_objects,
+                                          split=split))
+        world.randomize_appearance(rng)
+        with FrameRenderer(world) as renderer:
+            for _ in range(min(views_per_scene, frames.stop - frame)):
+                world.set_camera(random_viewpoint(rng))
+                view = renderer.render()
+                if depth_noise:
+                    view.depth = add_depth_noise(view.depth, rng)
+                yield frame, world, view
+                frame += 1
+
+
+def _collect(rows, world, view, frame: int, config: GenConfig, rng) -> int:
+    """Appends the visible objects of one view; returns how many."""
+    T_cam_world = np.linalg.inv(view.T_world_cam)
+    added = 0
+    for obj in world.objects:
+        mask = view.mask(obj.id)
+        if int((mask & (view.depth > 0)).sum()) < config.min_points:
+            continue
+        try:
+            sample = prepare_object(view.rgb, view.depth, view.K, mask, config.n_points,
+                                    config.crop_size, rng)
+        except InvalidObject:
+            continue
+        T = T_cam_world @ world.T_world_obj(obj)
+        R, t, size = T[:3, :3], T[:3, 3], obj.instance.size
+        nocs = (sample.points - t) @ R / np.linalg.norm(size)
+        for name, value in (("points", sample.points), ("rgb", sample.rgb),
+                            ("pixel_index", sample.pixel_index.astype(np.int32)),
+                            ("nocs", nocs.astype(np.float16)), ("R", R), ("t", t),
+                            ("size", size), ("category", category_id(obj.category)),
+                            ("symmetric", obj.category in SYMMETRIC_CATEGORIES),
+                            ("handle_visible", view.handle_visible.get(obj.id, False)),
+                            ("frame", frame), ("object_id", obj.id),
+                            ("instance_seed", obj.placement.instance_seed)):
+            rows[name].append(value)
+        added += 1
+    return added
+
+
+def _write_shard(path: Path, rows: dict[str, list]) -> None:
+    dtypes = {"points": np.float32, "rgb": np.uint8, "pixel_index": np.int32,
+              "nocs": np.float16, "R": np.float32, "t": np.float32, "size": np.float32,
+              "category": np.int8, "symmetric": bool, "handle_visible": bool, "frame": np.int32,
+              "object_id": np.int16, "instance_seed": np.int64}
+    arrays = {name: np.asarray(rows[name], dtype=dtypes[name]) for name in ARRAYS}
+    atomic_write(path, lambda tmp: np.savez_compressed(tmp, **arrays))
+
+
+def _shard_complete(path: Path) -> bool:
+    if not path.exists():
+        return False
+    try:
+        load_shard(path)
+        return True
+    except BadShard:
+        return False
+
+
+def load_shard(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of one shard; raises `BadShard` naming the file when it is damaged."""
+    path = Path(path)
+    try:
+        with np.load(path) as data:
+            arrays = {name: data[name] for name in ARRAYS}
+    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError) as err:
+        raise BadShard(f"shard {path} is cut off or corrupted ({err}); delete it and rerun"
+                       " gen-data, which regenerates missing shards") from err
+    n = len(arrays["points"])
+    if any(len(a) != n for a in arrays.values()):
+        raise BadShard(f"shard {path} holds arrays of different lengths; delete it and rerun")
+    return arrays
+
+
+def load_split(folder: str | Path) -> dict[str, np.ndarray]:
+    """All shards of a gen-data folder concatenated, in shard order."""
+    folder = Path(folder)
+    paths = sorted(folder.glob("shard_*.npz"))
+    if not paths:
+        raise BadShard(f"no shards in {folder}; write them with `inkl-grasp gen-data --out`")
+    shards = [load_shard(p) for p in paths]
+    return {name: np.concatenate([s[name] for s in shards]) for name in ARRAYS}
+
+
+def read_meta(folder: str | Path) -> dict:
+    path = Path(folder) / "meta.json"
+    if not path.exists():
+        raise BadShard(f"{folder} has no meta.json: not a gen-data folder")
+    return json.loads(path.read_text())

@@ -1,0 +1,124 @@
+"""PoseEstimator: the perception API of DESIGN.md.
+
+    PoseEstimator.from_checkpoint(path | None)       # None: the shipped checkpoint
+    PoseEstimator.estimate(rgb, depth, K, detections) -> list[PoseEstimate]
+
+Per detection: mask -> valid depth points (sampled to the model's N, fewer
+handled by repetition), RGB crop; all valid objects of a frame run in one
+batch; outputs are in the camera frame of K. An object that cannot be
+estimated (empty mask, too few valid depths, NaN depth) gets an estimate
+marked invalid with its reason; it never fails the batch. The estimate never
+reads ground truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from perception.checkpoint import load_checkpoint
+from perception.preprocess import InvalidObject, check_frame, prepare_object
+from scenes.instance import check_category
+
+SHIPPED_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "cpu"
+"""The checkpoint shipped in the repository (safetensors + config.json)."""
+
+
+@dataclass
+class Detection:
+    """One detected object: its mask, category and detector score."""
+
+    mask: np.ndarray
+    """(H, W) bool."""
+    category: str
+    score: float = 1.0
+
+
+@dataclass
+class PoseEstimate:
+    """The estimated pose and size of one detection, camera frame (OpenCV)."""
+
+    category: str
+    R: np.ndarray
+    """(3, 3) rotation of the canonical (NOCS) frame."""
+    t: np.ndarray
+    """(3,) metres."""
+    size: np.ndarray
+    """(3,) metric extents (m)."""
+    score: float
+    keypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """(N_kpt, 3) camera frame."""
+    keypoints_nocs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """(N_kpt, 3) NOCS frame."""
+    valid: bool = True
+    reason: str = ""
+    """Why the estimate is invalid (empty when valid)."""
+
+    def to_json(self) -> dict:
+        return {"category": self.category, "R": self.R.tolist(), "t": self.t.tolist(),
+                "size": self.size.tolist(), "score": self.score, "valid": self.valid,
+                "reason": self.reason}
+
+
+def invalid_estimate(category: str, score: float, reason: str) -> PoseEstimate:
+    return PoseEstimate(category, np.eye(3), np.zeros(3), np.zeros(3), score, valid=False,
+                        reason=reason)
+
+
+class PoseEstimator:
+    """Batched INKL-Pose inference on the detections of one frame."""
+
+    name = "inkl-pose"
+
+    def __init__(self, model, meta: dict, checkpoint: Path | None = None, seed: int = 0,
+                 threads: int | None = None):
+        self.model = model.eval()
+        self.meta = meta
+        self.checkpoint = checkpoint
+        conv = meta.get("conventions", {})
+        self.n_points = int(conv.get("n_points", model.config.n_points))
+        self.crop_size = int(conv.get("crop_size", model.config.encoder.crop_size))
+        self.seed = seed
+        if threads:
+            torch.set_num_threads(threads)
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path | None = None, **kwargs) -> PoseEstimator:
+        """Loads a checkpoint folder; ``None`` loads the shipped one."""
+        folder = Path(path) if path is not None else SHIPPED_CHECKPOINT
+        model, meta = load_checkpoint(folder)
+        return cls(model, meta, folder, **kwargs)
+
+    @torch.no_grad()
+    def estimate(self, rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
+                 detections: list[Detection]) -> list[PoseEstimate]:
+        """One `PoseEstimate` per detection, in order (invalid ones carry their reason)."""
+        check_frame(rgb, depth, K)
+        rng = np.random.default_rng(self.seed)
+        estimates: list[PoseEstimate | None] = [None] * len(detections)
+        inputs, slots = [], []
+        for i, det in enumerate(detections):
+            check_category(det.category)
+            try:
+                if det.mask.shape != depth.shape:
+                    raise InvalidObject(f"mask shape {det.mask.shape} is not {depth.shape}")
+                inputs.append(prepare_object(rgb, depth, K, det.mask.astype(bool), self.n_points,
+                                             self.crop_size, rng))
+                slots.append(i)
+            except InvalidObject as err:
+                estimates[i] = invalid_estimate(det.category, det.score, str(err))
+        if inputs:
+            out = self.model(
+                torch.from_numpy(np.stack([x.points for x in inputs])),
+                torch.from_numpy(np.stack([x.rgb for x in inputs])),
+                torch.from_numpy(np.stack([x.pixel_index for x in inputs])))
+            for j, i in enumerate(slots):
+                det = detections[i]
+                estimates[i] = PoseEstimate(
+                    det.category, out.R[j].numpy().astype(np.float64),
+                    out.t[j].numpy().astype(np.float64), out.size[j].numpy().astype(np.float64),
+                    det.score, out.keypoints[j].numpy(), out.keypoints_nocs[j].numpy())
+        return estimates

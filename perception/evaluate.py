@@ -1,0 +1,82 @@
+"""eval-pose: the NOCS metrics of an estimator, the geometric baseline and an oracle check,
+all on the same rendered test frames (held-out instances and scenes)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from perception.estimator import Detection
+from perception.metrics import ObjectResult, evaluate_object, markdown_table, summarise
+
+ORACLE_NOTE = "ground-truth poses through the metric code: must read 100"
+
+
+def frame_detections(world, view) -> tuple[list, list[Detection]]:
+    """The visible objects of a view and their detections from the instance masks."""
+    objects = [o for o in world.objects if view.mask(o.id).any()]
+    return objects, [Detection(view.mask(o.id), o.category) for o in objects]
+
+
+def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
+             progress: bool = True) -> dict:
+    """Metrics JSON of DESIGN.md for ``estimator`` on ``frames`` rendered frames.
+
+    Objects with fewer than ``min_points`` valid depth pixels (hidden by others)
+    are left out, as in the training data.
+    """
+    from perception.baseline import GeometricBaseline
+    from perception.data import iter_frames
+
+    baseline = GeometricBaseline()
+    results: dict[str, list[ObjectResult]] = {"model": [], "baseline": [], "oracle": []}
+    invalid = 0
+    start = time.perf_counter()
+    for _, world, view in tqdm(iter_frames(split, range(frames)), total=frames, unit="frame",
+                               disable=not progress, desc=f"eval-pose {split}"):
+        objects, dets = frame_detections(world, view)
+        keep = [i for i, o in enumerate(objects)
+                if int((view.mask(o.id) & (view.depth > 0)).sum()) >= min_points]
+        objects, dets = [objects[i] for i in keep], [dets[i] for i in keep]
+        if not objects:
+            continue
+        T_cam_world = np.linalg.inv(view.T_world_cam)
+        truths = []
+        for o in objects:
+            T = T_cam_world @ world.T_world_obj(o)
+            truths.append((T[:3, :3], T[:3, 3], o.instance.size))
+        for name, est in (("model", estimator), ("baseline", baseline)):
+            for o, e, gt in zip(objects, est.estimate(view.rgb, view.depth, view.K, dets),
+                                truths, strict=True):
+                if not e.valid:
+                    invalid += name == "model"
+                    # An invalid estimate is a miss at every threshold.
+                    e_pose = (np.eye(3), np.zeros(3), np.full(3, 1e-6))
+                else:
+                    e_pose = (e.R, e.t, e.size)
+                results[name].append(evaluate_object(o.category, e_pose, gt,
+                                                     view.handle_visible.get(o.id, True)))
+        for o, gt in zip(objects, truths, strict=True):
+            results["oracle"].append(evaluate_object(o.category, gt, gt,
+                                                     view.handle_visible.get(o.id, True)))
+    summary = summarise(results["model"])
+    summary.update(estimator=getattr(estimator, "name", type(estimator).__name__),
+                   split=split, frames=frames, invalid_estimates=invalid,
+                   baseline=summarise(results["baseline"]),
+                   oracle={"note": ORACLE_NOTE, **summarise(results["oracle"])["mean"]},
+                   seconds=time.perf_counter() - start)
+    return summary
+
+
+def report(summary: dict, checkpoint: str | Path | None) -> str:
+    """Markdown: the estimator's table, the baseline's, and the oracle check."""
+    oracle = ", ".join(f"{k} {v:.1f}" for k, v in summary["oracle"].items()
+                       if k in ("iou75", "5deg2cm"))
+    return "\n\n".join([
+        markdown_table(summary, f"{summary['estimator']} ({checkpoint})"),
+        markdown_table(summary["baseline"], "geometric baseline (same frames)"),
+        f"Oracle check ({ORACLE_NOTE}): {oracle}.",
+    ]) + "\n"

@@ -1,0 +1,321 @@
+"""Training INKL-Pose on gen-data shards: Adam, cyclical learning rate, resumable.
+
+    inkl-grasp train --preset cpu --data data/train --val data/val --out runs/cpu
+
+Every ``checkpoint_minutes`` the run writes ``RUN/last/`` (a loadable
+checkpoint) and ``RUN/train_state.pt`` (optimizer, scheduler, RNG, counters),
+so an interrupted run resumes from its last complete checkpoint. New shards
+that appear while training (gen-data still running) join at the next refresh.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from perception.checkpoint import load_checkpoint, save_checkpoint
+from perception.config import LossConfig, ModelConfig, preset
+from perception.data import load_shard, load_split, read_meta
+from perception.geometry import canonical_symmetric_rotation, random_rotation
+from perception.losses import inkl_losses
+from perception.metrics import evaluate_object, summarise
+from perception.model import INKLPose
+from scenes.files import atomic_write
+from scenes.instance import CATEGORIES
+
+MUG = CATEGORIES.index("mug")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run."""
+
+    preset: str = "cpu"
+    """Model preset (perception.PRESETS)."""
+    batch_size: int = 32
+    """Objects per step."""
+    hours: float = 4.0
+    """Stop after this much training wall time, summed over resumes."""
+    max_steps: int | None = None
+    """Stop after this many steps (for tests and short runs)."""
+    lr_min: float = 2e-5
+    """Cyclical learning rate, lower bound (paper)."""
+    lr_max: float = 5e-4
+    """Cyclical learning rate, upper bound (paper)."""
+    lr_half_cycle: int = 2000
+    """Steps from the lower to the upper bound."""
+    max_rotation_deg: float = 20.0
+    """Augmentation: random rotation up to this angle."""
+    max_shift_m: float = 0.02
+    """Augmentation: random translation in [-x, x] per axis."""
+    scale_range: tuple[float, float] = (0.8, 1.2)
+    """Augmentation: random scale."""
+    seed: int = 0
+    """Seeds sampling, augmentation and initialisation."""
+    threads: int = 2
+    """torch CPU threads."""
+    log_every: int = 25
+    """Steps between CSV log rows."""
+    val_every: int = 500
+    """Steps between validations."""
+    val_objects: int = 600
+    """Validation objects (the first ones of the val set)."""
+    checkpoint_minutes: float = 10.0
+    """Wall minutes between checkpoints."""
+    refresh_minutes: float = 15.0
+    """Wall minutes between scans of the data folder for new shards."""
+
+
+class ShardPool:
+    """The training samples in memory, growing as new complete shards appear."""
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+        self.meta = read_meta(folder)
+        self.loaded: set[str] = set()
+        self.arrays: dict[str, np.ndarray] = {}
+        self.refresh()
+        if not self.arrays:
+            raise ValueError(f"no complete shards in {folder} yet")
+
+    def refresh(self) -> int:
+        """Loads shards not seen yet; returns how many samples were added."""
+        new = []
+        for path in sorted(self.folder.glob("shard_*.npz")):
+            if path.name not in self.loaded:
+                new.append(load_shard(path))
+                self.loaded.add(path.name)
+        if not new:
+            return 0
+        parts = ([self.arrays] if self.arrays else []) + new
+        self.arrays = {k: np.concatenate([p[k] for p in parts]) for k in new[0]}
+        return sum(len(s["points"]) for s in new)
+
+    def __len__(self) -> int:
+        return len(self.arrays["points"])
+
+
+def make_batch(arrays: dict[str, np.ndarray], index: np.ndarray, n_points: int,
+               rng: np.random.Generator) -> dict[str, torch.Tensor]:
+    """Tensors of the samples ``index``, each subsampled to ``n_points`` points."""
+    stored = arrays["points"].shape[1]
+    pick = np.stack([rng.choice(stored, n_points, replace=False) for _ in index])
+    rows = index[:, None]
+    return {
+        "points": torch.from_numpy(arrays["points"][rows, pick].astype(np.float32)),
+        "pixel_index": torch.from_numpy(arrays["pixel_index"][rows, pick].astype(np.int64)),
+        "rgb": torch.from_numpy(arrays["rgb"][index]),
+        "R": torch.from_numpy(arrays["R"][index].astype(np.float32)),
+        "t": torch.from_numpy(arrays["t"][index].astype(np.float32)),
+        "size": torch.from_numpy(arrays["size"][index].astype(np.float32)),
+        "category": torch.from_numpy(arrays["category"][index].astype(np.int64)),
+        "symmetric": torch.from_numpy(arrays["symmetric"][index]),
+        "handle_visible": torch.from_numpy(arrays["handle_visible"][index]),
+    }
+
+
+def augment(batch: dict, config: TrainConfig, generator: torch.Generator) -> dict:
+    """Rotates, shifts and scales each object's points and ground truth together."""
+    b = batch["points"].shape[0]
+    Ra = random_rotation(b, math.radians(config.max_rotation_deg), generator)
+    lo, hi = config.scale_range
+    s = lo + (hi - lo) * torch.rand(b, 1, 1, generator=generator)
+    shift = (torch.rand(b, 3, generator=generator) * 2 - 1) * config.max_shift_m
+    t = batch["t"]
+    local = batch["points"] - t.unsqueeze(1)
+    out = dict(batch)
+    out["points"] = s * (local @ Ra.transpose(1, 2)) + (t + shift).unsqueeze(1)
+    out["R"] = Ra @ batch["R"]
+    out["t"] = t + shift
+    out["size"] = batch["size"] * s.view(b, 1)
+    return out
+
+
+def training_target_rotation(batch: dict) -> torch.Tensor:
+    """R with y-symmetric objects (and handle-hidden mugs) canonicalised about y."""
+    sym = batch["symmetric"] | ((batch["category"] == MUG) & ~batch["handle_visible"])
+    R = batch["R"].clone()
+    if sym.any():
+        R[sym] = canonical_symmetric_rotation(R[sym])
+    return R
+
+
+def conventions(model_config: ModelConfig, data_meta: dict) -> dict:
+    """The data conventions a checkpoint was trained with, checked by the estimator."""
+    return {"n_points": model_config.n_points, "crop_size": model_config.encoder.crop_size,
+            "crop_margin": 0.1, "camera_frame": "opencv", "units": "metres",
+            "symmetric_canonicalisation": "R[0,2] == R[2,0] about y (NOCS/SPD)",
+            "mug_symmetric_when_handle_hidden": True,
+            "data": {k: data_meta.get(k) for k in ("depth_noise", "crop_size", "n_points")}}
+
+
+@torch.no_grad()
+def validate(model: INKLPose, arrays: dict, n_points: int, limit: int, batch_size: int = 64
+             ) -> dict:
+    """Metric summary on the first ``limit`` validation objects (deterministic subsample)."""
+    model.eval()
+    rng = np.random.default_rng(0)
+    n = min(limit, len(arrays["points"]))
+    results = []
+    for start in range(0, n, batch_size):
+        index = np.arange(start, min(start + batch_size, n))
+        batch = make_batch(arrays, index, n_points, rng)
+        out = model(batch["points"], batch["rgb"], batch["pixel_index"])
+        for i, k in enumerate(index):
+            results.append(evaluate_object(
+                CATEGORIES[int(arrays["category"][k])],
+                (out.R[i].numpy(), out.t[i].numpy(), out.size[i].numpy()),
+                (arrays["R"][k], arrays["t"][k], arrays["size"][k]),
+                bool(arrays["handle_visible"][k])))
+    model.train()
+    return summarise(results)
+
+
+def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Path | None = None,
+          model_config: ModelConfig | None = None, loss_config: LossConfig = LossConfig(),
+          progress: bool = True, command: str = "") -> Path:
+    """Trains (or resumes) a run in ``out``; returns the folder of the last checkpoint."""
+    torch.set_num_threads(config.threads)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    pool = ShardPool(data)
+    val_arrays = load_split(val) if val else None
+    state_path = out / "train_state.pt"
+    torch.manual_seed(config.seed)
+    resumed = state_path.exists()
+    if resumed:
+        model, _ = load_checkpoint(out / "last")
+        model.train()
+        state = torch.load(state_path, map_location="cpu", weights_only=True)
+    else:
+        model = INKLPose(model_config or preset(config.preset))
+        state = None
+    mc = model.config
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.lr_min)
+    scheduler = torch.optim.lr_scheduler.CyclicLR(
+        optimizer, base_lr=config.lr_min, max_lr=config.lr_max,
+        step_size_up=config.lr_half_cycle, cycle_momentum=False)
+    step, samples, elapsed = 0, 0, 0.0
+    rng = np.random.default_rng(config.seed)
+    generator = torch.Generator().manual_seed(config.seed)
+    if state is not None:
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        step, samples, elapsed = state["step"], state["samples"], state["elapsed_s"]
+        rng.bit_generator.state = state["numpy_rng"]
+        generator.set_state(state["torch_rng"])
+    log_path, val_path = out / "log.csv", out / "val.csv"
+    names = ["surf", "sep"] if loss_config.keypoint_losses == "inkl" else ["ocd", "div"]
+    names += ["sim", "map", "pose", "total"]
+    if not log_path.exists():
+        log_path.write_text(",".join(["step", "samples", "hours", "lr", *names]) + "\n")
+    budget_s = config.hours * 3600.0
+    last_ckpt = last_refresh = time.perf_counter()
+    session_start, session_elapsed0 = time.perf_counter(), elapsed
+    running: dict[str, float] = {}
+    bar = tqdm(initial=step, total=config.max_steps, unit="step", disable=not progress,
+               desc=f"train {config.preset}")
+
+    def save(reason: str) -> None:
+        info = {"command": command, "step": step, "samples_seen": samples,
+                "hours": elapsed / 3600.0, "train_config": asdict(config),
+                "loss_config": asdict(loss_config), "train_samples_available": len(pool),
+                "saved_because": reason}
+        save_checkpoint(out / "last", model, conventions(mc, pool.meta), info)
+        blob = {"optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
+                "step": step, "samples": samples, "elapsed_s": elapsed,
+                "numpy_rng": rng.bit_generator.state, "torch_rng": generator.get_state()}
+        atomic_write(state_path, lambda p: torch.save(blob, p))
+
+    while elapsed < budget_s and (config.max_steps is None or step < config.max_steps):
+        index = rng.integers(0, len(pool), config.batch_size)
+        batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config, generator)
+        output = model(batch["points"], batch["rgb"], batch["pixel_index"])
+        terms = inkl_losses(output, training_target_rotation(batch), batch["t"], batch["size"],
+                            loss_config, mc.n_fps)
+        optimizer.zero_grad(set_to_none=True)
+        terms["total"].backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+        optimizer.step()
+        scheduler.step()
+        step += 1
+        samples += config.batch_size
+        elapsed = session_elapsed0 + time.perf_counter() - session_start
+        for k in names:
+            running[k] = running.get(k, 0.0) + float(terms[k].detach())
+        bar.update(1)
+        if step % config.log_every == 0:
+            means = {k: running[k] / config.log_every for k in names}
+            running.clear()
+            with log_path.open("a") as f:
+                f.write(",".join([str(step), str(samples), f"{elapsed / 3600:.4f}",
+                                  f"{scheduler.get_last_lr()[0]:.3g}"]
+                                 + [f"{means[k]:.5g}" for k in names]) + "\n")
+            bar.set_postfix({k: f"{means[k]:.3g}" for k in names})
+        if val_arrays is not None and step % config.val_every == 0:
+            _log_validation(val_path, step, samples, elapsed,
+                            validate(model, val_arrays, mc.n_points, config.val_objects))
+        now = time.perf_counter()
+        if now - last_ckpt > 60 * config.checkpoint_minutes:
+            save("periodic")
+            last_ckpt = now
+        if now - last_refresh > 60 * config.refresh_minutes:
+            pool.refresh()
+            last_refresh = now
+    bar.close()
+    save("finished")
+    plot_training(out)
+    return out / "last"
+
+
+def _log_validation(path: Path, step: int, samples: int, elapsed: float, summary: dict) -> None:
+    mean = summary["mean"]
+    keys = sorted(mean)
+    if not path.exists():
+        path.write_text(",".join(["step", "samples", "hours", *keys]) + "\n")
+    with path.open("a") as f:
+        f.write(",".join([str(step), str(samples), f"{elapsed / 3600:.4f}"]
+                         + [f"{mean[k]:.2f}" for k in keys]) + "\n")
+
+
+def plot_training(run: str | Path) -> Path | None:
+    """``RUN/training.png``: loss terms and validation accuracies against samples seen."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run = Path(run)
+    if not (run / "log.csv").exists():
+        return None
+    log = list(csv.DictReader((run / "log.csv").open()))
+    if not log:
+        return None
+    val = list(csv.DictReader((run / "val.csv").open())) if (run / "val.csv").exists() else []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    x = [int(r["samples"]) / 1000 for r in log]
+    for key in [k for k in log[0] if k not in ("step", "samples", "hours", "lr")]:
+        axes[0].plot(x, [float(r[key]) for r in log], label=key)
+    axes[0].set(yscale="log", xlabel="samples seen (k)", title="training losses")
+    axes[0].legend(fontsize=8)
+    for key in ("iou50", "iou75", "5deg5cm", "10deg5cm", "5deg2cm"):
+        if val and key in val[0]:
+            axes[1].plot([int(r["samples"]) / 1000 for r in val],
+                         [float(r[key]) for r in val], marker=".", label=key)
+    axes[1].set(xlabel="samples seen (k)", ylabel="% of val objects", ylim=(0, 100),
+                title="validation (mean over categories)")
+    if val:
+        axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    path = run / "training.png"
+    atomic_write(path, lambda p: fig.savefig(p, dpi=90))
+    plt.close(fig)
+    return path
+

@@ -1,0 +1,23 @@
+import pytest
+import torch
+
+from perception.config import EncoderConfig, ModelConfig
+
+
+@pytest.fixture
+def tiny_config() -> ModelConfig:
+    """A few-thousand-parameter INKL-Pose for fast tests."""
+    return ModelConfig(n_points=128, d=32, n_kpt=16, stages=2, n_rec=64, n_fps=24, heads=2,
+                       iakd_layers=1, d_state=4,
+                       encoder=EncoderConfig(crop_size=32, d_rgb=16, d_geo=16, d_pos=8,
+                                             cnn_width=8, sa_centres=(64, 16),
+                                             sa_neighbours=8, sa_widths=(16, 32)))
+
+
+def fake_inputs(config: ModelConfig, batch: int = 3, seed: int = 0):
+    g = torch.Generator().manual_seed(seed)
+    points = torch.randn(batch, config.n_points, 3, generator=g) * 0.04 + torch.tensor([0, 0, .6])
+    crop = config.encoder.crop_size
+    rgb = torch.randint(0, 255, (batch, crop, crop, 3), generator=g, dtype=torch.uint8)
+    pix = torch.randint(0, crop * crop, (batch, config.n_points), generator=g)
+    return points, rgb, pix
