@@ -27,7 +27,7 @@ $(PANDA): $(INSTALLED) sim/menagerie_panda.sha256
 	touch $@
 
 demo: setup
-	$(PY) -m grasping.cli render --seed 0 --objects 6 --out out/demo
+	$(PY) -m grasping.cli pick --seed 0 --objects 5 --out out/demo
 
 test: setup
 	$(PY) -m pytest -q
@@ -35,6 +35,7 @@ test: setup
 bench: setup
 	$(PY) -m benchmarks.sim
 	$(PY) -m benchmarks.perception_speed
+	$(PY) -m benchmarks.grasp
 
 lint: setup
 	$(VENV)/bin/ruff check .

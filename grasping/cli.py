@@ -242,6 +242,66 @@ class EvalPose:
         print(table)
 
 
+@dataclass
+class Pick(SceneArgs):
+    """Pick up every object of a scene with the Panda; writes report.json and video.mp4."""
+
+    out: Path = Path("out/pick")
+    """Output folder."""
+    estimator: Literal["inkl-pose", "oracle", "geometric"] = "inkl-pose"
+    """Where the poses come from: the learned estimator (default), the simulator's ground
+    truth (oracle, labelled as such), or the geometric baseline."""
+    checkpoint: Path | None = None
+    """Checkpoint folder for inkl-pose (default: the shipped one)."""
+    video: bool = True
+    """Write video.mp4 of the default camera."""
+    record: Path | None = None
+    """Also save a viser scene recording (.viser) of the episode."""
+
+    def run(self) -> None:
+        import json
+
+        from grasping.episode import Episode, EpisodeReport, OracleEstimator
+        from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
+
+        ensure_writable_dir(self.out)
+        world = self.build_world()
+        estimator = (OracleEstimator(world) if self.estimator == "oracle"
+                     else load_estimator(self.estimator, self.checkpoint))
+        recorder = None
+        if self.record is not None:
+            from sim.viewer import EpisodeRecorder
+
+            recorder = EpisodeRecorder(world)
+        episode = Episode(world, estimator, record_video=self.video,
+                          on_tick=recorder.tick if recorder else None)
+        if recorder:
+            recorder.attach(episode)
+        results = episode.run()
+        episode.close()
+        report = EpisodeReport(self.seed, self.estimator, results).to_json()
+        atomic_write_text(self.out / "report.json", json.dumps(report, indent=1))
+        if self.video and episode.frames:
+            import imageio.v2 as imageio
+
+            fps = episode.config.video_fps
+            atomic_write(self.out / "video.mp4", lambda p: imageio.mimwrite(
+                p, episode.frames, fps=fps, macro_block_size=8))
+        if recorder:
+            recorder.save(self.record)
+        label = " (ground-truth poses)" if self.estimator == "oracle" else ""
+        print(f"seed {self.seed}, estimator {self.estimator}{label}:")
+        print("| object | category | result | grasp | clean | wall s |")
+        print("|---|---|---|---|---|---|")
+        for r in results:
+            print(f"| {r.object_id} | {r.category} | {'picked' if r.success else r.reason} |"
+                  f" {(r.grasp or {}).get('source', '-')} | {'yes' if r.clean else 'no'} |"
+                  f" {r.wall_s:.1f} |")
+        s = report["summary"]
+        print(f"{s['succeeded']}/{s['attempted']} picked -> {self.out / 'report.json'}"
+              + (f", {self.out / 'video.mp4'}" if self.video else ""))
+
+
 def _preload_tcmalloc() -> None:
     """Re-executes under tcmalloc (~1.5x faster CPU training steps, half the peak memory)."""
     import glob
@@ -253,7 +313,7 @@ def _preload_tcmalloc() -> None:
 
 
 COMMANDS = {"render": Render, "estimate": Estimate, "gen-data": GenData, "train": Train,
-            "eval-pose": EvalPose}
+            "eval-pose": EvalPose, "pick": Pick}
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:

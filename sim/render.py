@@ -114,12 +114,16 @@ class FrameRenderer:
 
     def shaded_pass(self) -> None:
         """Renders the lit scene into the RGB buffer."""
+        # Re-bind before every pass: freeing another renderer's context (even by
+        # garbage collection) unbinds whatever context is current.
+        self._gl.make_current()
         self._set_segment_flags(False)
         mujoco.mjr_render(self._rect, self._scene, self._context)
         mujoco.mjr_readPixels(self._rgb, None, self._rect, self._context)
 
     def segment_pass(self) -> None:
         """Renders geom-id colours; reads them and the depth buffer of the same pass."""
+        self._gl.make_current()
         self._set_segment_flags(True)
         mujoco.mjr_render(self._rect, self._scene, self._context)
         mujoco.mjr_readPixels(self._ids, self._zbuf, self._rect, self._context)
@@ -148,7 +152,8 @@ class FrameRenderer:
         c = -(zfar + znear) / (zfar - znear)
         d = -(np.float32(2) * zfar * znear) / (zfar - znear)
         c, d = np.float32(-0.5) * c - np.float32(0.5), np.float32(-0.5) * d
-        return d / (self._zbuf.astype(np.float64) + c)
+        with np.errstate(divide="ignore", invalid="ignore"):  # far-plane pixels; masked later
+            return d / (self._zbuf.astype(np.float64) + c)
 
     def _handle_visibility(self, geom_ids: np.ndarray) -> dict[int, bool]:
         visible = {}
@@ -167,6 +172,15 @@ class FrameRenderer:
             self._context.free()
             self._gl.free()
             self._context = None
+
+    def __del__(self) -> None:
+        # MjrContext frees its GL objects in whatever context is current: left to
+        # the garbage collector, it would delete another renderer's buffers.
+        if getattr(self, "_context", None) is not None:
+            try:
+                self.close()
+            except Exception:  # interpreter shutdown: EGL may already be gone
+                pass
 
     def __enter__(self) -> FrameRenderer:
         return self

@@ -28,6 +28,8 @@ from sim.robot import (
 
 CAMERA_NAME = "view"
 TABLE_GEOM = "table"
+FLOOR_Z = -0.75
+"""The floor under the table: where picked objects are parked and dropped ones land."""
 VISUAL_GROUP, COLLISION_GROUP = 2, 3
 
 
@@ -161,7 +163,7 @@ class World:
                        size=[hx, hy, hz], pos=[config.table_center_x, 0.0, -hz],
                        material="table", friction=[0.8, 0.01, 0.001])
         world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
-                       pos=[0, 0, -0.75], material="floor", contype=0, conaffinity=0)
+                       pos=[0, 0, FLOOR_Z], material="floor")
         for k, (pos, direction) in enumerate([((1.2, -0.8, 2.0), (-0.4, 0.3, -1.0)),
                                               ((-0.5, 1.0, 1.8), (0.4, -0.4, -1.0))]):
             world.add_light(name=f"key_{k}", pos=pos, dir=direction, castshadow=config.shadows,

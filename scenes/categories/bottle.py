@@ -5,10 +5,10 @@ import numpy as np
 from scenes.instance import ObjectInstance, Part, centred, instance_rng, register
 from scenes.shapes import colour, cylinder_y, revolve
 
-SIZE_RANGE = {"diameter": (0.055, 0.075), "height": (0.17, 0.29)}
+SIZE_RANGE = {"diameter": (0.055, 0.068), "height": (0.17, 0.29)}
 """Body diameter fits the 8 cm gripper with a margin; heights of household bottles."""
 
-SIZE_BOUNDS = ((0.055, 0.16, 0.055), (0.075, 0.29, 0.075))
+SIZE_BOUNDS = ((0.055, 0.16, 0.055), (0.068, 0.29, 0.068))
 """Bounds (m) of the canonical box extents (x, y, z): household sizes."""
 
 

@@ -5,9 +5,10 @@ import numpy as np
 from scenes.instance import ObjectInstance, Part, centred, instance_rng, register
 from scenes.shapes import colour, cylinder_y, revolve
 
-SIZE_RANGE = {"diameter": (0.052, 0.075), "height": (0.08, 0.16)}
+SIZE_RANGE = {"diameter": (0.052, 0.068), "height": (0.08, 0.16)}
+"""Diameters leave the 8 cm gripper at least 6 mm of play for pose errors."""
 
-SIZE_BOUNDS = ((0.052, 0.08, 0.052), (0.075, 0.16, 0.075))
+SIZE_BOUNDS = ((0.052, 0.08, 0.052), (0.068, 0.16, 0.068))
 """Bounds (m) of the canonical box extents (x, y, z): household sizes."""
 
 

@@ -31,7 +31,10 @@ def make_laptop(seed: int) -> ObjectInstance:
     depth = rng.uniform(*SIZE_RANGE["depth"])
     base_t = rng.uniform(0.012, 0.02)
     lid_t = rng.uniform(0.006, 0.01)
-    angle = np.deg2rad(rng.uniform(*SIZE_RANGE["angle_deg"]))
+    # Mostly open: a laptop closed flat in the middle of a table offers the
+    # gripper no edge, so nearly-closed ones are rare (1 in 10 draws any angle).
+    lo, hi = SIZE_RANGE["angle_deg"]
+    angle = np.deg2rad(rng.uniform(lo, hi) if rng.random() < 0.1 else rng.uniform(25.0, hi))
     shell = colour(rng, saturation=(0.0, 0.25), value=(0.25, 0.85))
     base_half = np.array([w / 2, base_t / 2, depth / 2])
     base_pos = np.array([0.0, base_t / 2, 0.0])

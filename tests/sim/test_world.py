@@ -51,12 +51,9 @@ def test_closing_gripper_squeezes_with_the_force_limit():
     assert per_finger == pytest.approx(world.config.gripper.force_per_finger_n, rel=1e-3)
 
 
-def test_gripper_holds_half_a_kilogram():
-    """A 0.5 kg can put between the open fingers stays there once they close."""
-    world = World.build([Placement("can", 11, 0.5, 0.0, 0.0)], settle=False)
+def _put_can_in_hand(world, can) -> None:
+    """Puts a can between the open fingers at the TCP and commands the gripper closed."""
     model, data = world.model, world.data
-    can = world.objects[0]
-    model.body_mass[can.body_id] = 0.5
     tcp = data.site("tcp")
     # Can axis along the hand's x: the fingers (closing along hand y) grip across it.
     R = tcp.xmat.reshape(3, 3) @ np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]]).T
@@ -64,6 +61,17 @@ def test_gripper_holds_half_a_kilogram():
     mujoco.mju_mat2Quat(quat, R.ravel())
     data.qpos[can.qpos_adr:can.qpos_adr + 7] = np.concatenate([tcp.xpos, quat])
     data.ctrl[7] = model.actuator(GRIPPER_ACTUATOR).ctrlrange[0]
+    mujoco.mj_forward(model, data)
+
+
+def test_gripper_holds_half_a_kilogram():
+    """A 0.5 kg can put between the open fingers stays there once they close."""
+    world = World.build([Placement("can", 11, 0.5, 0.0, 0.0)], settle=False)
+    model, data = world.model, world.data
+    can = world.objects[0]
+    model.body_mass[can.body_id] = 0.5
+    _put_can_in_hand(world, can)
+    tcp = data.site("tcp")
     for _ in range(int(2.5 / model.opt.timestep)):
         mujoco.mj_step(model, data)
     drift = np.linalg.norm(data.xpos[can.body_id] - tcp.xpos)

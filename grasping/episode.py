@@ -1,0 +1,270 @@
+"""Pick-up episodes: perceive -> plan -> execute -> score, object after object.
+
+Perceive renders the default camera, takes detections from the instance
+masks, and asks the estimator (INKL-Pose by default; ``oracle`` reads the
+simulator's ground truth and is labelled as such; ``geometric`` is the
+baseline). Plan (`grasping.planner`), execute with the mink controller
+through pre-grasp, approach, close, lift and hold, and score by the success
+rule. A picked object is parked on the floor beside the table; a failed one
+stays where it ended. One object's failure never ends the episode.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
+from grasping.planner import Grasp, ObjectBelief, PlannerConfig, pick_order, plan
+from grasping.success import HoldMonitor, SuccessConfig, com_height
+from perception.estimator import Detection
+from sim.render import Frame, FrameRenderer
+from sim.robot import MAX_FINGER_OPENING_M
+from sim.world import FLOOR_Z, World
+
+MIN_DETECTION_PX = 32
+"""Masks smaller than this are not detections (an object almost entirely hidden)."""
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Timing of the pick phases (GRASP-NOTES.md)."""
+
+    transit_s: float = 1.5
+    """Home -> above the pre-grasp."""
+    pregrasp_s: float = 1.0
+    """Down to the pre-grasp."""
+    approach_s: float = 1.0
+    clearance_m: float = 0.10
+    """Transit height above the tallest object, so the hand never sweeps through one."""
+    lift_m: float = 0.15
+    lift_s: float = 1.5
+    hold_s: float = 2.0
+    retreat_s: float = 1.5
+    video_fps: float = 12.0
+    """Frames per second of simulated time written to the video (0 = none)."""
+    controller: ControllerConfig = ControllerConfig()
+    planner: PlannerConfig = PlannerConfig()
+    success: SuccessConfig = SuccessConfig()
+
+
+@dataclass
+class PickResult:
+    object_id: int
+    category: str
+    success: bool
+    reason: str
+    clean: bool = False
+    estimate: dict | None = None
+    grasp: dict | None = None
+    wall_s: float = 0.0
+
+    def to_json(self) -> dict:
+        return {"object_id": self.object_id, "category": self.category,
+                "success": self.success, "reason": self.reason, "clean": self.clean,
+                "estimate": self.estimate, "grasp": self.grasp, "wall_s": self.wall_s}
+
+
+@dataclass
+class OracleEstimator:
+    """Ground-truth poses from the simulator: the labelled oracle baseline, never the demo."""
+
+    world: World
+    name: str = "oracle"
+
+    def beliefs(self, frame: Frame, ids: list[int]) -> dict[int, ObjectBelief]:
+        out = {}
+        for i in ids:
+            obj = self.world.objects[i]
+            out[i] = ObjectBelief(i, obj.category, self.world.T_world_obj(obj),
+                                  obj.instance.size.copy(), _object_points(frame, i))
+        return out
+
+
+def _object_points(frame: Frame, object_id: int) -> np.ndarray:
+    from perception.preprocess import masked_points
+
+    cam = masked_points(frame.depth, frame.K, frame.mask(object_id))
+    return cam @ frame.T_world_cam[:3, :3].T + frame.T_world_cam[:3, 3]
+
+
+def estimated_beliefs(estimator, frame: Frame, ids: list[int], categories: dict[int, str]
+                      ) -> tuple[dict[int, ObjectBelief], dict[int, dict]]:
+    """Beliefs from a pose estimator (camera frame -> world), and the raw estimates."""
+    dets = [Detection(frame.mask(i), categories[i]) for i in ids]
+    estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, dets)
+    beliefs, raw = {}, {}
+    for i, e in zip(ids, estimates, strict=True):
+        raw[i] = e.to_json()
+        if not e.valid:
+            continue
+        T_cam_obj = np.eye(4)
+        T_cam_obj[:3, :3], T_cam_obj[:3, 3] = e.R, e.t
+        beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
+                                  _object_points(frame, i))
+    return beliefs, raw
+
+
+class Episode:
+    """Runs the picks of one world; optional video and viewer hooks."""
+
+    def __init__(self, world: World, estimator, config: EpisodeConfig = EpisodeConfig(),
+                 record_video: bool = False, on_tick=None):
+        self.world, self.estimator, self.config = world, estimator, config
+        self.controller = ArmController(world, config.controller)
+        self.renderer = FrameRenderer(world)
+        self.frames: list[np.ndarray] = []
+        self.record_video = record_video and config.video_fps > 0
+        self._since_frame = 0.0
+        self.on_tick = on_tick
+        self.rest_height = {o.id: com_height(world, o) for o in world.objects}
+        self.parked: set[int] = set()
+        self.last_frame: Frame | None = None
+        self.last_beliefs: dict[int, ObjectBelief] = {}
+
+    # -- hooks ----------------------------------------------------------------------------
+    def _tick(self) -> None:
+        dt = self.config.controller.control_dt
+        if self.record_video:
+            self._since_frame += dt
+            if self._since_frame >= 1.0 / self.config.video_fps - 1e-9:
+                self._since_frame = 0.0
+                self.renderer.update_scene()
+                self.renderer.shaded_pass()
+                self.frames.append(np.flipud(self.renderer._rgb).copy())
+        if self.on_tick is not None:
+            self.on_tick()
+
+    # -- perception ---------------------------------------------------------------------
+    def perceive(self) -> tuple[dict[int, ObjectBelief], dict[int, dict]]:
+        frame = self.renderer.render()
+        self.last_frame = frame
+        ids = [o.id for o in self.world.objects
+               if o.id not in self.parked and frame.mask(o.id).sum() >= MIN_DETECTION_PX]
+        if isinstance(self.estimator, OracleEstimator):
+            beliefs = self.estimator.beliefs(frame, ids)
+            raw = {i: {"category": b.category, "T_world_obj": b.T_world_obj.tolist(),
+                       "size": b.size.tolist(), "valid": True, "reason": "oracle"}
+                   for i, b in beliefs.items()}
+        else:
+            categories = {o.id: o.category for o in self.world.objects}
+            beliefs, raw = estimated_beliefs(self.estimator, frame, ids, categories)
+        self.last_beliefs = beliefs
+        return beliefs, raw
+
+    # -- picking ------------------------------------------------------------------------
+    def run(self, max_picks: int | None = None) -> list[PickResult]:
+        """Picks every object once (nearest first), re-perceiving before each pick."""
+        results: list[PickResult] = []
+        attempted: set[int] = set()
+        while len(attempted) < len(self.world.objects):
+            if max_picks is not None and len(results) >= max_picks:
+                break
+            start = time.perf_counter()
+            beliefs, raw = self.perceive()
+            remaining = [b for b in pick_order(list(beliefs.values()))
+                         if b.object_id not in attempted]
+            if not remaining:
+                # Objects left without a valid estimate (or hidden): record and stop.
+                for o in self.world.objects:
+                    if o.id not in attempted:
+                        attempted.add(o.id)
+                        reason = raw.get(o.id, {}).get("reason") or "not detected"
+                        results.append(PickResult(o.id, o.category, False, "no_grasp_found",
+                                                  estimate={"valid": False, "reason": reason},
+                                                  wall_s=time.perf_counter() - start))
+                continue
+            target = remaining[0]
+            attempted.add(target.object_id)
+            others = [b for b in beliefs.values() if b.object_id != target.object_id]
+            result = self.pick(target, others, raw.get(target.object_id))
+            result.wall_s = time.perf_counter() - start
+            results.append(result)
+        return results
+
+    def pick(self, target: ObjectBelief, others: list[ObjectBelief],
+             estimate: dict | None) -> PickResult:
+        obj = self.world.objects[target.object_id]
+        grasp, reason = plan(target, others, self.world, self.config.planner)
+        if grasp is None:
+            return PickResult(obj.id, obj.category, False, reason, estimate=estimate)
+        result = self.execute(grasp)
+        result.estimate = estimate
+        return result
+
+    def execute(self, grasp: Grasp) -> PickResult:
+        """Runs the phases of one grasp and scores it."""
+        cfg, ctl = self.config, self.controller
+        obj = self.world.objects[grasp.object_id]
+        others_before = {o.id: self.world.T_world_obj(o)[:3, 3].copy()
+                         for o in self.world.objects if o.id != obj.id and o.id not in self.parked}
+        ctl.sync()
+        open_command = grasp.opening / 2  # the actuator commands one finger's opening
+        above = grasp.T_world_pregrasp.copy()
+        tallest = max((self.world.T_world_obj(o)[2, 3] + np.linalg.norm(o.instance.size) / 2
+                       for o in self.world.objects if o.id not in self.parked), default=0.0)
+        above[2, 3] = max(above[2, 3], tallest + cfg.clearance_m)
+        ctl.move(above, cfg.transit_s, open_command, settle=0.0, on_tick=self._tick)
+        self.transit_error = float(np.linalg.norm(ctl.tcp_pose()[:3, 3] - above[:3, 3]))
+        ctl.move(grasp.T_world_pregrasp, cfg.pregrasp_s, open_command, on_tick=self._tick)
+        ctl.move(grasp.T_world_tcp, cfg.approach_s, open_command, settle=0.2,
+                 on_tick=self._tick)
+        ctl.close_gripper(grasp.T_world_tcp, start=open_command, on_tick=self._tick)
+        closed = float(self.world.model.actuator(ctl.gripper_actuator).ctrlrange[0])
+        monitor = HoldMonitor(self.world, obj, self.rest_height[obj.id], cfg.success)
+        dt = cfg.controller.control_dt
+
+        def watch():
+            monitor.sample(dt)
+            self._tick()
+
+        lifted = grasp.T_world_tcp.copy()
+        lifted[2, 3] += cfg.lift_m
+        ctl.move(lifted, cfg.lift_s, closed, settle=0.0, on_tick=watch)
+        ctl.hold(lifted, cfg.hold_s, closed, on_tick=watch)
+        success, reason, clean = monitor.verdict()
+        knocked = [i for i, p in others_before.items()
+                   if np.linalg.norm(self.world.T_world_obj(self.world.objects[i])[:3, 3] - p)
+                   > 0.02]
+        if not success and knocked:
+            reason = "collision"
+        grasp_json = grasp.to_json()
+        self._finish(obj, success)
+        return PickResult(obj.id, obj.category, success, reason, clean, grasp=grasp_json)
+
+    def _finish(self, obj, success: bool) -> None:
+        """Parks a picked object beside the table, opens the hand and goes home."""
+        import mujoco
+
+        data = self.world.data
+        if success:
+            slot = len(self.parked)
+            data.qpos[obj.qpos_adr:obj.qpos_adr + 3] = [-0.5, -0.5 + 0.2 * slot, FLOOR_Z + 0.2]
+            data.qvel[obj.dof_adr:obj.dof_adr + 6] = 0.0
+            self.parked.add(obj.id)
+            mujoco.mj_forward(self.world.model, data)
+        home = home_tcp_pose(self.world)
+        self.controller.sync()
+        self.controller.move(home, self.config.retreat_s, MAX_FINGER_OPENING_M, settle=0.2,
+                             on_tick=self._tick)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def summary(results: list[PickResult]) -> dict:
+    return {"attempted": len(results), "succeeded": sum(r.success for r in results),
+            "clean": sum(r.clean and r.success for r in results)}
+
+
+@dataclass
+class EpisodeReport:
+    seed: int
+    estimator: str
+    picks: list[PickResult] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return {"seed": self.seed, "estimator": self.estimator,
+                "picks": [p.to_json() for p in self.picks], "summary": summary(self.picks)}

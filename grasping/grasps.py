@@ -1,0 +1,172 @@
+"""Canonical grasps per category, in the object's canonical frame, scaled by its size.
+
+A canonical grasp is a TCP pose in the canonical (NOCS) frame: +y up, origin at
+the box centre, metric. TCP frame (DESIGN.md): origin between the fingertip
+pads, +z the approach direction, +y the closing direction. Grasps come from
+the GRASP-NOTES.md measurements (what held each category 5/5):
+
+- bottle: side grasp across the body (~30% up); top-down on the neck;
+- can: top-down across the body; side grasp;
+- bowl: rim pinch, tilted to close along the wall normal (wall slope ~28 deg);
+- mug: rim pinch away from the handle; the handle, top-down; the body when
+  narrow enough;
+- camera: top-down across the body depth, beside the lens (a centred grasp
+  hits the lens);
+- laptop: the lid's top edge, closing across the lid (found from the observed
+  points; a closed laptop lying flat in the middle of the table has no grasp).
+
+Symmetric objects are expanded over rotations about y. Rim and edge grasps aim
+a few millimetres below the estimated top (a 2 cm upward pose error closed the
+fingers above the rim in the measurements).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+GRIPPER_OPENING_M = 0.08
+RIM_DEPTH_M = 0.012
+"""How far below the estimated rim top the fingertip centre aims."""
+BOWL_WALL_SLOPE_RAD = np.deg2rad(28.0)
+MUG_HANDLE_CLEAR_RAD = np.deg2rad(70.0)
+"""Rim grasps stay this far around the rim from the handle (at +x)."""
+
+
+@dataclass(frozen=True)
+class CanonicalGrasp:
+    """One grasp of an object, in its canonical frame."""
+
+    name: str
+    """Which canonical grasp of the category produced it (e.g. 'rim', 'handle')."""
+    T_obj_tcp: np.ndarray
+    """(4, 4) TCP pose in the canonical frame."""
+    width: float
+    """Estimated width of the feature the fingers close across (m)."""
+    prior: float
+    """Preference among a category's grasps, from the measured success (0-1)."""
+
+
+def tcp_pose(position, approach, closing) -> np.ndarray:
+    """(4, 4) TCP frame from a position, an approach (+z) and a closing (+y) direction."""
+    z = np.asarray(approach, float)
+    z = z / np.linalg.norm(z)
+    y = np.asarray(closing, float)
+    y = y - (y @ z) * z
+    y /= np.linalg.norm(y)
+    pose = np.eye(4)
+    pose[:3, :3] = np.stack([np.cross(y, z), y, z], axis=1)
+    pose[:3, 3] = position
+    return pose
+
+
+def _radial(phi: float) -> np.ndarray:
+    return np.array([np.cos(phi), 0.0, np.sin(phi)])
+
+
+def _tangent(phi: float) -> np.ndarray:
+    return np.array([-np.sin(phi), 0.0, np.cos(phi)])
+
+
+DOWN = np.array([0.0, -1.0, 0.0])
+
+
+def side_grasps(y: float, width: float, prior: float, n: int = 16, centre=(0.0, 0.0),
+                name: str = "side") -> list[CanonicalGrasp]:
+    """Horizontal approaches toward the y axis (at ``centre`` in x, z), closing across it."""
+    out = []
+    for phi in np.linspace(0, 2 * np.pi, n, endpoint=False):
+        pos = np.array([centre[0], y, centre[1]])
+        out.append(CanonicalGrasp(name, tcp_pose(pos, -_radial(phi), _tangent(phi)), width,
+                                  prior))
+    return out
+
+
+def top_grasps(y: float, width: float, prior: float, n: int = 8, position=(0.0, 0.0),
+               name: str = "top") -> list[CanonicalGrasp]:
+    """Top-down approaches, the closing direction turned in steps about y."""
+    pos = np.array([position[0], y, position[1]])
+    return [CanonicalGrasp(name, tcp_pose(pos, DOWN, _radial(phi)), width, prior)
+            for phi in np.linspace(0, np.pi, n, endpoint=False)]
+
+
+def rim_grasps(rim_radius: float, y_top: float, slope: float, prior: float,
+               phis: np.ndarray, centre=(0.0, 0.0), name: str = "rim") -> list[CanonicalGrasp]:
+    """Pinches of a revolved wall at its rim, closing along the wall normal."""
+    out = []
+    for phi in phis:
+        r = _radial(phi)
+        along_wall_up = np.sin(slope) * r + np.cos(slope) * np.array([0.0, 1.0, 0.0])
+        normal = np.cos(slope) * r - np.sin(slope) * np.array([0.0, 1.0, 0.0])
+        rim = np.array([centre[0], y_top, centre[1]]) + rim_radius * r
+        pos = rim - RIM_DEPTH_M * along_wall_up - 0.003 * normal  # on the wall's mid-line
+        out.append(CanonicalGrasp(name, tcp_pose(pos, -along_wall_up, normal), 0.006, prior))
+    return out
+
+
+def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None = None
+                     ) -> list[CanonicalGrasp]:
+    """Every canonical grasp of a ``category`` object of extents ``size`` (x, y, z).
+
+    Args:
+        points: (N, 3) observed points in the canonical frame; the laptop's lid
+            grasp is found from them.
+    """
+    sx, sy, sz = (float(v) for v in size)
+    top, bottom = sy / 2, -sy / 2
+    if category == "bottle":
+        return (side_grasps(bottom + 0.3 * sy, sx, 1.0)
+                + top_grasps(top - 0.015, 0.35 * sx, 0.6, name="neck"))
+    if category == "can":
+        return (top_grasps(top - min(0.02, 0.25 * sy), sx, 1.0)
+                + side_grasps(0.0, sx, 0.8))
+    if category == "bowl":
+        return rim_grasps(sx / 2, top, BOWL_WALL_SLOPE_RAD, 1.0,
+                          np.linspace(0, 2 * np.pi, 16, endpoint=False))
+    if category == "mug":
+        diameter = sz
+        axis_x = -sx / 2 + diameter / 2  # the handle widens the box toward +x
+        phis = np.linspace(MUG_HANDLE_CLEAR_RAD, 2 * np.pi - MUG_HANDLE_CLEAR_RAD, 9)
+        grasps = rim_grasps(diameter / 2, top, 0.0, 1.0, phis, centre=(axis_x, 0.0))
+        handle_x = sx / 2 - 0.009  # the handle's outer upright
+        grasps.append(CanonicalGrasp("handle", tcp_pose([handle_x, 0.0, 0.0], DOWN,
+                                                        [0.0, 0.0, 1.0]), 0.014, 0.7))
+        if diameter < GRIPPER_OPENING_M - 0.012:
+            grasps += side_grasps(0.0, diameter, 0.5, n=8, centre=(axis_x, 0.0), name="body")
+        return grasps
+    if category == "camera":
+        body_depth = min(0.045, sz)
+        z_body = -sz / 2 + body_depth / 2  # the lens sticks out toward +z
+        # The prism hump stands ~1 cm above the body: reach 3.5 cm below the top.
+        return [CanonicalGrasp("body", tcp_pose([x, top - 0.035, z_body], DOWN,
+                                                [0.0, 0.0, 1.0]), body_depth, 1.0)
+                for x in (-0.35 * sx, 0.35 * sx)]
+    if category == "laptop":
+        return laptop_lid_grasps(size, points)
+    raise ValueError(f"no grasps for category {category!r}")
+
+
+def laptop_lid_grasps(size: np.ndarray, points: np.ndarray | None) -> list[CanonicalGrasp]:
+    """Pinches of the lid's top edge, closing across the lid, from the observed points.
+
+    The lid is the part of the cloud well above the base; its principal
+    direction in the y-z plane runs from the hinge to the top edge.
+    """
+    sx, sy, _ = (float(v) for v in size)
+    if points is None or sy < 0.05:
+        return []  # closed: a flat slab with no edge the fingers can reach
+    lid = points[points[:, 1] > -sy / 2 + 0.03]
+    if len(lid) < 20:
+        return []
+    yz = lid[:, 1:]
+    centre = yz.mean(axis=0)
+    direction = np.linalg.svd(yz - centre, full_matrices=False)[2][0]
+    if direction[0] < 0:
+        direction = -direction  # hinge -> top edge goes up
+    extent = float(np.percentile((yz - centre) @ direction, 98))
+    edge = centre + (extent - RIM_DEPTH_M) * direction
+    up = np.array([0.0, direction[0], direction[1]])
+    normal = np.array([0.0, -direction[1], direction[0]])
+    return [CanonicalGrasp("lid", tcp_pose([x, edge[0], edge[1]], -up, normal), 0.01, 1.0)
+            for x in (0.0, -0.2 * sx, 0.2 * sx)]

@@ -1,0 +1,222 @@
+"""Grasp planning from an estimated pose: canonical grasps -> world -> filtered -> ranked.
+
+For the object to pick, the category's canonical grasps (scaled by the
+estimated size, expanded over the symmetry) are posed by the estimated
+T_world_obj, then kept only if
+
+1. the feature fits the 8 cm opening with a margin;
+2. the approach does not come from below (approach z <= `max_approach_up`);
+3. the hand (palm and finger boxes) clears the table and the estimated boxes
+   of the other objects, at the grasp and along the approach; the palm also
+   clears the target's own box;
+4. IK reaches the pre-grasp and the grasp (mink, kinematics only).
+
+Score = prior of the canonical grasp + 0.3 x verticality of the approach
+- 0.2 x (wrist turn from the home posture / pi). Each grasp is also tried with
+the closing axis flipped by 180 deg (the same grasp for a parallel gripper);
+the flip that turns the wrist less is kept, which avoided an IK local minimum
+at a joint limit in the measurements.
+
+Clutter rule: pick the object nearest to the robot base first, so the arm
+never reaches over an object that is still to be picked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps
+
+FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
+# Hand volumes in the TCP frame (centre, half extents): palm, and one finger
+# (mirrored in y); the fingers are placed at the opening.
+PALM = (np.array([0.0, 0.0, -0.075]), np.array([0.032, 0.105, 0.031]))
+FINGER_HALF = np.array([0.011, 0.006, 0.029])
+FINGER_CENTRE_Z = -0.017
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Grasp filtering and ranking."""
+
+    width_margin_m: float = 0.008
+    """The grasped feature must be this much narrower than the 8 cm opening."""
+    pre_grasp_offset_m: float = 0.10
+    """Pre-grasp: this far back along the approach."""
+    table_clearance_m: float = 0.004
+    """Hand-table clearance required at the grasp (m)."""
+    object_margin_m: float = 0.005
+    """Inflation of other objects' estimated boxes (m)."""
+    max_approach_up: float = 0.3
+    """Largest upward component of the approach direction."""
+    max_ik_checks: int = 12
+    """Most candidates (best first) checked with IK."""
+    opening_play_m: float = 0.03
+    """Opening beyond the feature width: thin features (rims, handles, lids) get a narrower
+    hand, which clears the table and neighbours better."""
+
+
+@dataclass
+class ObjectBelief:
+    """What the planner knows of one object: an estimate (or the oracle's truth)."""
+
+    object_id: int
+    category: str
+    T_world_obj: np.ndarray
+    size: np.ndarray
+    points_world: np.ndarray | None = None
+    """Observed points of the object (N, 3), world frame."""
+
+
+@dataclass
+class Grasp:
+    """A world grasp (DESIGN.md): TCP pose, opening, pre-grasp offset, score, source."""
+
+    T_world_tcp: np.ndarray
+    width: float
+    pre_grasp_offset: float
+    score: float
+    opening: float
+    """Finger gap (m) to open to before the approach: the feature plus play, at most 8 cm."""
+    source: str
+    """The canonical grasp of the category that produced it."""
+    object_id: int
+    q_grasp: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def T_world_pregrasp(self) -> np.ndarray:
+        pose = self.T_world_tcp.copy()
+        pose[:3, 3] -= self.pre_grasp_offset * pose[:3, 2]
+        return pose
+
+    def to_json(self) -> dict:
+        return {"T_world_tcp": self.T_world_tcp.tolist(), "width": self.width,
+                "opening": self.opening, "pre_grasp_offset": self.pre_grasp_offset,
+                "score": self.score, "source": self.source}
+
+
+def _boxes_overlap(ca, Ra, ha, cb, Rb, hb) -> bool:
+    """Separating-axis test of two oriented boxes (centre, rotation, half extents)."""
+    axes = [Ra[:, i] for i in range(3)] + [Rb[:, i] for i in range(3)]
+    axes += [np.cross(Ra[:, i], Rb[:, j]) for i in range(3) for j in range(3)]
+    d = cb - ca
+    for a in axes:
+        n = np.linalg.norm(a)
+        if n < 1e-9:
+            continue
+        a = a / n
+        ra = np.sum(np.abs(Ra.T @ a) * ha)
+        rb = np.sum(np.abs(Rb.T @ a) * hb)
+        if abs(d @ a) > ra + rb:
+            return False
+    return True
+
+
+def hand_boxes(T_world_tcp: np.ndarray, opening: float = GRIPPER_OPENING_M
+               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """World (centre, rotation, half extents) of the palm and the two open fingers."""
+    R, t = T_world_tcp[:3, :3], T_world_tcp[:3, 3]
+    boxes = [(R @ PALM[0] + t, R, PALM[1])]
+    for side in (-1, 1):
+        c = np.array([0.0, side * (opening / 2 + FINGER_HALF[1]), FINGER_CENTRE_Z])
+        boxes.append((R @ c + t, R, FINGER_HALF))
+    return boxes
+
+
+def _lowest_z(centre, R, half) -> float:
+    return float(centre[2] - np.sum(np.abs(R[2, :]) * half))
+
+
+def _wrist_turn(T_world_tcp: np.ndarray, T_home: np.ndarray) -> float:
+    """Angle (rad) between the TCP x axes of a grasp and of the home posture."""
+    return float(np.arccos(np.clip(T_world_tcp[:3, 0] @ T_home[:3, 0], -1, 1)))
+
+
+def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: np.ndarray,
+                     config: PlannerConfig = PlannerConfig()) -> list[Grasp]:
+    """World grasps of ``target`` that pass the geometric filters (1-3), best first."""
+    points = None
+    if target.points_world is not None and len(target.points_world):
+        T = target.T_world_obj
+        points = (target.points_world - T[:3, 3]) @ T[:3, :3]
+    out = []
+    for g in canonical_grasps(target.category, target.size, points):
+        if g.width > GRIPPER_OPENING_M - config.width_margin_m:
+            continue
+        pose = target.T_world_obj @ g.T_obj_tcp
+        flipped = pose @ FLIP
+        if _wrist_turn(flipped, T_home) < _wrist_turn(pose, T_home):
+            pose = flipped
+        approach = pose[:3, 2]
+        if approach[2] > config.max_approach_up:
+            continue
+        opening = min(GRIPPER_OPENING_M, g.width + config.opening_play_m)
+        if not _clear(pose, opening, target, others, config):
+            continue
+        score = g.prior + 0.3 * float(-approach[2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi
+        out.append(Grasp(pose, g.width, config.pre_grasp_offset_m, score, opening, g.name,
+                         target.object_id))
+    return sorted(out, key=lambda gr: -gr.score)
+
+
+def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[ObjectBelief],
+           config: PlannerConfig) -> bool:
+    """Hand clear of the table and other objects at the grasp and along the approach."""
+    for s in (0.0, 0.5, 1.0):
+        p = pose.copy()
+        p[:3, 3] -= s * config.pre_grasp_offset_m * pose[:3, 2]
+        boxes = hand_boxes(p, opening)
+        if s == 0.0 and min(_lowest_z(*b) for b in boxes) < config.table_clearance_m:
+            return False
+        for other in others:
+            T = other.T_world_obj
+            half = np.asarray(other.size) / 2 + config.object_margin_m
+            if any(_boxes_overlap(c, R, h, T[:3, 3], T[:3, :3], half) for c, R, h in boxes):
+                return False
+        if _palm_hits_target(boxes[0], target):
+            return False
+    return True
+
+
+def _palm_hits_target(palm, target: ObjectBelief) -> bool:
+    """Whether the palm meets the target: its observed points when there are some (a
+    laptop's or a bowl's box is mostly empty space), else its estimated box."""
+    centre, R, half = palm
+    if target.points_world is not None and len(target.points_world):
+        local = (target.points_world - centre) @ R
+        return bool(np.any(np.all(np.abs(local) <= half, axis=1)))
+    T = target.T_world_obj
+    return _boxes_overlap(centre, R, half, T[:3, 3], T[:3, :3], np.asarray(target.size) / 2)
+
+
+def plan(target: ObjectBelief, others: list[ObjectBelief], world,
+         config: PlannerConfig = PlannerConfig()) -> tuple[Grasp | None, str]:
+    """The best reachable grasp of ``target``, or None with the failure reason."""
+    from grasping.controller import home_tcp_pose, solve_reachability
+
+    T_home = home_tcp_pose(world)
+    candidates = candidate_grasps(target, others, T_home, config)
+    if not candidates:
+        return None, "no_grasp_found"
+    for grasp in candidates[:config.max_ik_checks]:
+        for variant in (grasp, _flipped(grasp)):  # the same grasp for a parallel gripper
+            ok_pre, q_pre = solve_reachability(world, variant.T_world_pregrasp)
+            if not ok_pre:
+                continue
+            ok, q = solve_reachability(world, variant.T_world_tcp, q_start=q_pre)
+            if ok:
+                variant.q_grasp = q
+                return variant, ""
+    return None, "ik_failed"
+
+
+def _flipped(grasp: Grasp) -> Grasp:
+    return Grasp(grasp.T_world_tcp @ FLIP, grasp.width, grasp.pre_grasp_offset, grasp.score,
+                 grasp.opening, grasp.source, grasp.object_id)
+
+
+def pick_order(beliefs: list[ObjectBelief]) -> list[ObjectBelief]:
+    """The clutter rule: nearest to the robot base (the world origin) first."""
+    return sorted(beliefs, key=lambda b: float(np.linalg.norm(b.T_world_obj[:2, 3])))

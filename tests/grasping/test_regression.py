@@ -1,0 +1,37 @@
+"""Headless grasp-success regression: fixed seeds covering all six categories.
+
+Physics is not bit-identical across machines, so this asserts a success-rate
+floor, not trajectories. The floors sit below the measured rates
+(`benchmarks/grasp.py`) by about one episode's worth, so a real regression
+fails them and noise does not.
+"""
+
+import pytest
+
+from grasping.episode import Episode, OracleEstimator
+from scenes.instance import CATEGORIES
+from scenes.layout import sample_layout
+from sim.world import World
+
+SEEDS = (0, 3)
+ORACLE_FLOOR = 10  # of 12 single-object episodes
+
+
+def _run(seed: int, categories, estimator_for):
+    world = World.build(sample_layout(seed, 1, categories))
+    episode = Episode(world, estimator_for(world))
+    try:
+        return episode.run()
+    finally:
+        episode.close()
+
+
+@pytest.mark.slow
+def test_oracle_picks_every_category():
+    results = [r for c in CATEGORIES for s in SEEDS for r in _run(s, (c,), OracleEstimator)]
+    assert len(results) == len(CATEGORIES) * len(SEEDS)
+    succeeded = sum(r.success for r in results)
+    failures = [(r.category, r.reason) for r in results if not r.success]
+    print(f"oracle regression: {succeeded}/{len(results)} picked; failures {failures}")
+    assert succeeded >= ORACLE_FLOOR, failures
+    assert all(r.reason for r in results if not r.success)  # every failure is named
