@@ -36,6 +36,7 @@ bench: setup
 	$(PY) -m benchmarks.sim
 	$(PY) -m benchmarks.perception_speed
 	$(PY) -m benchmarks.grasp
+	$(PY) -m benchmarks.viewer
 
 lint: setup
 	$(VENV)/bin/ruff check .

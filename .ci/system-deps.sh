@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Debian packages the project needs: Mesa's software EGL for off-screen MuJoCo
-# rendering and tcmalloc for faster CPU training. Installs what is missing when
+# rendering, tcmalloc for faster CPU training, chromium for the browser test of
+# the viewer (driven by playwright from PyPI, never `playwright install`).
+# Installs what is missing when
 # run as root; otherwise says what to install.
 set -euo pipefail
-packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libtcmalloc-minimal4)
-[[ "${INKL_WITH_BROWSER:-0}" == 1 ]] && packages+=(chromium)
+packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libtcmalloc-minimal4 chromium)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -141,9 +141,14 @@ class Train:
     """Seeds sampling, augmentation and initialisation."""
     threads: int = 2
     """torch CPU threads (1 while another job, e.g. gen-data, uses the other core)."""
+    w_sep: float = 10.0
+    """Weight of the separation loss (paper: 10; see perception/losses.py on units)."""
+    lr_half_cycle: int = 2000
+    """Steps from the lowest to the highest cyclical learning rate."""
 
     def run(self) -> None:
         _preload_tcmalloc()
+        from perception.config import LossConfig
         from perception.train import TrainConfig, train
 
         for folder in [self.data] + ([self.val] if self.val else []):
@@ -151,8 +156,10 @@ class Train:
                 raise CommandError(f"{folder} is not a gen-data folder (no meta.json);"
                                    " write one with `inkl-grasp gen-data --out`")
         config = TrainConfig(preset=self.preset, hours=self.hours, max_steps=self.max_steps,
-                             batch_size=self.batch_size, seed=self.seed, threads=self.threads)
-        last = train(config, self.data, self.out, self.val, command=" ".join(sys.argv))
+                             batch_size=self.batch_size, seed=self.seed, threads=self.threads,
+                             lr_half_cycle=self.lr_half_cycle)
+        last = train(config, self.data, self.out, self.val, loss_config=LossConfig(
+            w_sep=self.w_sep), command="inkl-grasp " + " ".join(sys.argv[1:]))
         print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")
 
 
@@ -302,6 +309,34 @@ class Pick(SceneArgs):
               + (f", {self.out / 'video.mp4'}" if self.video else ""))
 
 
+@dataclass
+class View:
+    """Serve the live pick-up in viser's web viewer (prints the URL)."""
+
+    port: int = 8080
+    """TCP port."""
+    host: str = "127.0.0.1"
+    """Interface to listen on; 0.0.0.0 to let other machines connect."""
+    seed: int = 0
+    """First scene's seed."""
+    objects: int = 5
+    """First scene's object count."""
+    checkpoint: Path | None = None
+    """Checkpoint folder for inkl-pose (default: the shipped one)."""
+
+    def run(self) -> None:
+        from grasping.live import LiveApp, LiveConfig
+
+        app = LiveApp(LiveConfig(host=self.host, port=self.port, seed=self.seed,
+                                 objects=self.objects), self.checkpoint)
+        print(f"inkl-grasp viewer at {app.url()}  (Ctrl-C stops it)", flush=True)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            app.stop()
+
+
 def _preload_tcmalloc() -> None:
     """Re-executes under tcmalloc (~1.5x faster CPU training steps, half the peak memory)."""
     import glob
@@ -313,7 +348,7 @@ def _preload_tcmalloc() -> None:
 
 
 COMMANDS = {"render": Render, "estimate": Estimate, "gen-data": GenData, "train": Train,
-            "eval-pose": EvalPose, "pick": Pick}
+            "eval-pose": EvalPose, "pick": Pick, "view": View}
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:

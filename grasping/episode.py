@@ -91,8 +91,9 @@ def _object_points(frame: Frame, object_id: int) -> np.ndarray:
 
 
 def estimated_beliefs(estimator, frame: Frame, ids: list[int], categories: dict[int, str]
-                      ) -> tuple[dict[int, ObjectBelief], dict[int, dict]]:
-    """Beliefs from a pose estimator (camera frame -> world), and the raw estimates."""
+                      ) -> tuple[dict[int, ObjectBelief], dict[int, dict], dict]:
+    """Beliefs from a pose estimator (camera frame -> world), the estimates as JSON, and the
+    `PoseEstimate`s themselves, by object id."""
     dets = [Detection(frame.mask(i), categories[i]) for i in ids]
     estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, dets)
     beliefs, raw = {}, {}
@@ -104,14 +105,14 @@ def estimated_beliefs(estimator, frame: Frame, ids: list[int], categories: dict[
         T_cam_obj[:3, :3], T_cam_obj[:3, 3] = e.R, e.t
         beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
                                   _object_points(frame, i))
-    return beliefs, raw
+    return beliefs, raw, dict(zip(ids, estimates, strict=True))
 
 
 class Episode:
     """Runs the picks of one world; optional video and viewer hooks."""
 
     def __init__(self, world: World, estimator, config: EpisodeConfig = EpisodeConfig(),
-                 record_video: bool = False, on_tick=None):
+                 record_video: bool = False, on_tick=None, on_plan=None):
         self.world, self.estimator, self.config = world, estimator, config
         self.controller = ArmController(world, config.controller)
         self.renderer = FrameRenderer(world)
@@ -119,10 +120,14 @@ class Episode:
         self.record_video = record_video and config.video_fps > 0
         self._since_frame = 0.0
         self.on_tick = on_tick
+        self.on_plan = on_plan
         self.rest_height = {o.id: com_height(world, o) for o in world.objects}
         self.parked: set[int] = set()
+        self.attempted: set[int] = set()
         self.last_frame: Frame | None = None
         self.last_beliefs: dict[int, ObjectBelief] = {}
+        self.last_estimates: dict = {}
+        self.last_grasp: Grasp | None = None
 
     # -- hooks ----------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -150,7 +155,8 @@ class Episode:
                    for i, b in beliefs.items()}
         else:
             categories = {o.id: o.category for o in self.world.objects}
-            beliefs, raw = estimated_beliefs(self.estimator, frame, ids, categories)
+            beliefs, raw, self.last_estimates = estimated_beliefs(self.estimator, frame, ids,
+                                                                  categories)
         self.last_beliefs = beliefs
         return beliefs, raw
 
@@ -158,36 +164,46 @@ class Episode:
     def run(self, max_picks: int | None = None) -> list[PickResult]:
         """Picks every object once (nearest first), re-perceiving before each pick."""
         results: list[PickResult] = []
-        attempted: set[int] = set()
-        while len(attempted) < len(self.world.objects):
+        while len(self.attempted) < len(self.world.objects):
             if max_picks is not None and len(results) >= max_picks:
                 break
-            start = time.perf_counter()
-            beliefs, raw = self.perceive()
-            remaining = [b for b in pick_order(list(beliefs.values()))
-                         if b.object_id not in attempted]
-            if not remaining:
-                # Objects left without a valid estimate (or hidden): record and stop.
-                for o in self.world.objects:
-                    if o.id not in attempted:
-                        attempted.add(o.id)
-                        reason = raw.get(o.id, {}).get("reason") or "not detected"
-                        results.append(PickResult(o.id, o.category, False, "no_grasp_found",
-                                                  estimate={"valid": False, "reason": reason},
-                                                  wall_s=time.perf_counter() - start))
-                continue
-            target = remaining[0]
-            attempted.add(target.object_id)
-            others = [b for b in beliefs.values() if b.object_id != target.object_id]
-            result = self.pick(target, others, raw.get(target.object_id))
-            result.wall_s = time.perf_counter() - start
-            results.append(result)
+            results += self.pick_next()
+        return results
+
+    def pick_next(self) -> list[PickResult]:
+        """Perceives and picks the next object (nearest first); [] when all were tried."""
+        attempted, results = self.attempted, []
+        if len(attempted) >= len(self.world.objects):
+            return results
+        start = time.perf_counter()
+        beliefs, raw = self.perceive()
+        remaining = [b for b in pick_order(list(beliefs.values()))
+                     if b.object_id not in attempted]
+        if not remaining:
+            # Objects left without a valid estimate (or hidden): record and stop.
+            for o in self.world.objects:
+                if o.id not in attempted:
+                    attempted.add(o.id)
+                    reason = raw.get(o.id, {}).get("reason") or "not detected"
+                    results.append(PickResult(o.id, o.category, False, "no_grasp_found",
+                                              estimate={"valid": False, "reason": reason},
+                                              wall_s=time.perf_counter() - start))
+            return results
+        target = remaining[0]
+        attempted.add(target.object_id)
+        others = [b for b in beliefs.values() if b.object_id != target.object_id]
+        result = self.pick(target, others, raw.get(target.object_id))
+        result.wall_s = time.perf_counter() - start
+        results.append(result)
         return results
 
     def pick(self, target: ObjectBelief, others: list[ObjectBelief],
              estimate: dict | None) -> PickResult:
         obj = self.world.objects[target.object_id]
         grasp, reason = plan(target, others, self.world, self.config.planner)
+        self.last_grasp = grasp
+        if self.on_plan is not None:
+            self.on_plan(target, others, grasp)
         if grasp is None:
             return PickResult(obj.id, obj.category, False, reason, estimate=estimate)
         result = self.execute(grasp)

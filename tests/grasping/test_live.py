@@ -1,0 +1,49 @@
+"""The viewer server in-process: scene construction, updates, GUI callbacks, bad input."""
+
+import pytest
+
+from grasping.live import LiveApp, LiveConfig
+
+
+@pytest.fixture(scope="module")
+def app():
+    app = LiveApp(LiveConfig(port=0, objects=2, seed=1))
+    app.estimator_in.value = "oracle"
+    app.speed = 8.0
+    app.wait_idle()
+    yield app
+    app.stop()
+
+
+def _run(app, action):
+    app.actions.put(action)
+    app.wait_idle()
+
+
+def test_scene_is_built_with_robot_and_objects(app):
+    assert app.view.scene is not None
+    assert len(app.world.objects) == 2
+    assert app.server.get_port() > 0
+
+
+def test_perceive_draws_overlays(app):
+    _run(app, "perceive")
+    assert "perceived 2 objects" in app.status.content
+    assert app.rgb_img.image.shape[2] == 3 and app.rgb_img.image.std() > 5
+
+
+def test_pick_updates_the_counters(app):
+    _run(app, "pick")
+    assert app.counters["attempted"] == 1
+    assert "picked" in app.status.content or "_" in app.status.content  # a named result
+
+
+@pytest.mark.parametrize("objects, categories, message", [
+    (0, "", "objects must be 1-12"), (50, "", "objects must be 1-12"),
+    (2, "mug,teapot", "unknown category 'teapot'")])
+def test_bad_gui_values_show_their_reason_and_keep_serving(app, objects, categories, message):
+    app.objects_in.value, app.categories_in.value = objects, categories
+    _run(app, "new")
+    assert message in app.status.content
+    assert app.worker.is_alive()
+    app.objects_in.value, app.categories_in.value = 2, ""
