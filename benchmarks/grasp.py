@@ -52,6 +52,16 @@ def run_scene(seed: int, n_objects: int, categories, estimator_name: str, cache:
     return results, world.data.time - start_sim, time.perf_counter() - start
 
 
+def print_singles(name, cats, per_cat, total, reasons, walls, sim_s, wall_s) -> None:
+    print(f"## {name}: single objects, {len(total)} episodes\n")
+    print("| category | " + " | ".join(cats) + " | all |")
+    print("|---" * (len(cats) + 2) + "|")
+    print("| success % | " + " | ".join(f"{100 * np.mean(per_cat[c]):.0f}" for c in cats)
+          + f" | **{100 * np.mean(total):.1f}** |")
+    print(f"\nfailures: {dict(reasons) or 'none'}; median wall per pick"
+          f" {np.median(walls):.2f} s; real-time factor {sim_s / wall_s:.1f}x\n")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--estimators", default="inkl-pose,oracle,geometric")
@@ -75,13 +85,8 @@ def main() -> None:
                     if not r.success:
                         reasons[r.reason] += 1
         total = [x for v in per_cat.values() for x in v]
-        print(f"## {name}: single objects, {len(total)} episodes\n")
-        print("| category | " + " | ".join(cats) + " | all |")
-        print("|---" * (len(cats) + 2) + "|")
-        print("| success % | " + " | ".join(f"{100 * np.mean(per_cat[c]):.0f}" for c in cats)
-              + f" | **{100 * np.mean(total):.1f}** |")
-        print(f"\nfailures: {dict(reasons) or 'none'}; median wall per pick"
-              f" {np.median(walls):.2f} s; real-time factor {sim_s / wall_s:.1f}x\n")
+        if total:
+            print_singles(name, cats, per_cat, total, reasons, walls, sim_s, wall_s)
         if args.clutter_scenes:
             picked, objects, c_walls = 0, 0, []
             c_reasons = defaultdict(int)

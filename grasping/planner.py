@@ -6,9 +6,10 @@ T_world_obj, then kept only if
 
 1. the feature fits the 8 cm opening with a margin;
 2. the approach does not come from below (approach z <= `max_approach_up`);
-3. the hand (palm and finger boxes) clears the table and the estimated boxes
-   of the other objects, at the grasp and along the approach; the palm also
-   clears the target's own box;
+3. the hand (palm and finger boxes) clears the table and the other objects
+   (their observed points, or their estimated boxes when no points are
+   known), at the grasp and along the approach; the palm also clears the
+   target itself;
 4. IK reaches the pre-grasp and the grasp (mink, kinematics only).
 
 Score = prior of the canonical grasp + 0.3 x verticality of the approach
@@ -170,25 +171,24 @@ def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[
         boxes = hand_boxes(p, opening)
         if s == 0.0 and min(_lowest_z(*b) for b in boxes) < config.table_clearance_m:
             return False
-        for other in others:
-            T = other.T_world_obj
-            half = np.asarray(other.size) / 2 + config.object_margin_m
-            if any(_boxes_overlap(c, R, h, T[:3, 3], T[:3, :3], half) for c, R, h in boxes):
-                return False
-        if _palm_hits_target(boxes[0], target):
+        margin = config.object_margin_m
+        if any(_hits(box, other, margin) for other in others for box in boxes):
+            return False
+        if _hits(boxes[0], target, 0.0):  # the palm must stay off the target itself
             return False
     return True
 
 
-def _palm_hits_target(palm, target: ObjectBelief) -> bool:
-    """Whether the palm meets the target: its observed points when there are some (a
-    laptop's or a bowl's box is mostly empty space), else its estimated box."""
-    centre, R, half = palm
-    if target.points_world is not None and len(target.points_world):
-        local = (target.points_world - centre) @ R
-        return bool(np.any(np.all(np.abs(local) <= half, axis=1)))
-    T = target.T_world_obj
-    return _boxes_overlap(centre, R, half, T[:3, 3], T[:3, :3], np.asarray(target.size) / 2)
+def _hits(box, belief: ObjectBelief, margin: float) -> bool:
+    """Whether a hand box (grown by ``margin``) meets an object: its observed points when
+    there are some (a laptop's or a bowl's box is mostly empty space), else its box."""
+    centre, R, half = box
+    if belief.points_world is not None and len(belief.points_world):
+        local = (belief.points_world - centre) @ R
+        return bool(np.any(np.all(np.abs(local) <= half + margin, axis=1)))
+    T = belief.T_world_obj
+    return _boxes_overlap(centre, R, half + margin, T[:3, 3], T[:3, :3],
+                          np.asarray(belief.size) / 2)
 
 
 def plan(target: ObjectBelief, others: list[ObjectBelief], world,

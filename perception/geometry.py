@@ -111,3 +111,26 @@ def random_rotation(n: int, max_angle_rad: float, generator: torch.Generator | N
     K = K - K.transpose(1, 2)
     s, c = torch.sin(angle)[:, None, None], torch.cos(angle)[:, None, None]
     return torch.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def similarity_transform(src: torch.Tensor, dst: torch.Tensor
+                         ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Least-squares s, R, t with dst ~ s R src + t (Umeyama 1991), batched.
+
+    Args:
+        src, dst: (B, N, 3) corresponding points.
+    Returns:
+        s (B,), R (B, 3, 3) proper rotations, t (B, 3).
+    """
+    _check(src, "B N 3", "src", 3)
+    mu_s, mu_d = src.mean(1, keepdim=True), dst.mean(1, keepdim=True)
+    a, b = src - mu_s, dst - mu_d
+    cov = b.transpose(1, 2) @ a / src.shape[1]
+    U, S, Vh = torch.linalg.svd(cov)
+    d = torch.sign(torch.linalg.det(U @ Vh))
+    D = torch.diag_embed(torch.stack([torch.ones_like(d), torch.ones_like(d), d], -1))
+    R = U @ D @ Vh
+    var = (a**2).sum((1, 2)) / src.shape[1]
+    s = (S * torch.diagonal(D, dim1=1, dim2=2)).sum(-1) / var.clamp_min(1e-12)
+    t = mu_d.squeeze(1) - s.unsqueeze(-1) * (R @ mu_s.transpose(1, 2)).squeeze(-1)
+    return s, R, t

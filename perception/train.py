@@ -234,43 +234,48 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
                 "numpy_rng": rng.bit_generator.state, "torch_rng": generator.get_state()}
         atomic_write(state_path, lambda p: torch.save(blob, p))
 
-    while elapsed < budget_s and (config.max_steps is None or step < config.max_steps):
-        index = rng.integers(0, len(pool), config.batch_size)
-        batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config, generator)
-        output = model(batch["points"], batch["rgb"], batch["pixel_index"])
-        terms = inkl_losses(output, training_target_rotation(batch), batch["t"], batch["size"],
-                            loss_config, mc.n_fps)
-        optimizer.zero_grad(set_to_none=True)
-        terms["total"].backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
-        optimizer.step()
-        scheduler.step()
-        step += 1
-        samples += config.batch_size
-        elapsed = session_elapsed0 + time.perf_counter() - session_start
-        for k in names:
-            running[k] = running.get(k, 0.0) + float(terms[k].detach())
-        bar.update(1)
-        if step % config.log_every == 0:
-            means = {k: running[k] / config.log_every for k in names}
-            running.clear()
-            with log_path.open("a") as f:
-                f.write(",".join([str(step), str(samples), f"{elapsed / 3600:.4f}",
-                                  f"{scheduler.get_last_lr()[0]:.3g}"]
-                                 + [f"{means[k]:.5g}" for k in names]) + "\n")
-            bar.set_postfix({k: f"{means[k]:.3g}" for k in names})
-        if val_arrays is not None and step % config.val_every == 0:
-            _log_validation(val_path, step, samples, elapsed,
-                            validate(model, val_arrays, mc.n_points, config.val_objects))
-        now = time.perf_counter()
-        if now - last_ckpt > 60 * config.checkpoint_minutes:
-            save("periodic")
-            last_ckpt = now
-        if now - last_refresh > 60 * config.refresh_minutes:
-            pool.refresh()
-            last_refresh = now
+    reason = "finished"
+    try:
+        while elapsed < budget_s and (config.max_steps is None or step < config.max_steps):
+            index = rng.integers(0, len(pool), config.batch_size)
+            batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config, generator)
+            output = model(batch["points"], batch["rgb"], batch["pixel_index"])
+            terms = inkl_losses(output, training_target_rotation(batch), batch["t"], batch["size"],
+                                loss_config, mc.n_fps)
+            optimizer.zero_grad(set_to_none=True)
+            terms["total"].backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+            optimizer.step()
+            scheduler.step()
+            step += 1
+            samples += config.batch_size
+            elapsed = session_elapsed0 + time.perf_counter() - session_start
+            for k in names:
+                running[k] = running.get(k, 0.0) + float(terms[k].detach())
+            running["n"] = running.get("n", 0) + 1
+            bar.update(1)
+            if step % config.log_every == 0:
+                means = {k: running[k] / running["n"] for k in names}
+                running.clear()
+                with log_path.open("a") as f:
+                    f.write(",".join([str(step), str(samples), f"{elapsed / 3600:.4f}",
+                                      f"{scheduler.get_last_lr()[0]:.3g}"]
+                                     + [f"{means[k]:.5g}" for k in names]) + "\n")
+                bar.set_postfix({k: f"{means[k]:.3g}" for k in names})
+            if val_arrays is not None and step % config.val_every == 0:
+                _log_validation(val_path, step, samples, elapsed,
+                                validate(model, val_arrays, mc.n_points, config.val_objects))
+            now = time.perf_counter()
+            if now - last_ckpt > 60 * config.checkpoint_minutes:
+                save("periodic")
+                last_ckpt = now
+            if now - last_refresh > 60 * config.refresh_minutes:
+                pool.refresh()
+                last_refresh = now
+    except KeyboardInterrupt:  # Ctrl-C or SIGINT: keep what was learned
+        reason = "interrupted"
     bar.close()
-    save("finished")
+    save(reason)
     plot_training(out)
     return out / "last"
 

@@ -53,6 +53,10 @@ def test_viewer_shows_the_scene_and_picks_from_the_button(tmp_path):
             after = _canvas(page)
             page.screenshot(path=str(tmp_path / "after.png"))
             browser.close()
+        # The client is gone: the server keeps working.
+        app.actions.put("perceive")
+        app.wait_idle()
+        assert "perceived" in app.status.content
     finally:
         app.stop()
     assert before.std() > 10, "blank canvas"
