@@ -46,11 +46,20 @@ class SceneArgs:
     """Comma-separated categories to draw from, e.g. 'mug,bowl' (default: all six)."""
     split: Split = "test"
     """Instance split the objects come from; what a user watches was never trained on."""
+    scene: Path | None = None
+    """A scene file (JSON) of procedural instances and your own meshes; --objects,
+    --categories and --split are then unused, --seed still places unplaced objects."""
 
     def build_world(self):
         from scenes.layout import sample_layout
         from sim.world import World
 
+        if self.scene is not None:
+            from scenes.scene_file import load_scene_file, scene_placements
+
+            specs = load_scene_file(self.scene)
+            return World.build(scene_placements(specs, self.seed),
+                               instances=[s.instance for s in specs])
         placements = sample_layout(self.seed, self.objects, parse_categories(self.categories),
                                    self.split)
         return World.build(placements)
@@ -356,10 +365,11 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from perception.data import BadShard
     from scenes.instance import UnknownCategory
     from scenes.layout import LayoutError
+    from scenes.scene_file import SceneFileError
     from sim.menagerie import MenagerieMissing
     from sim.render import NoGLContext
 
-    return (UnknownCategory, LayoutError, BadShard, BadCheckpoint, MenagerieMissing, NoGLContext,
+    return (UnknownCategory, LayoutError, SceneFileError, BadShard, BadCheckpoint, MenagerieMissing, NoGLContext,
             PermissionError, FileNotFoundError)
 
 

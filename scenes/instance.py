@@ -44,12 +44,15 @@ def check_category(category: str) -> str:
 class Primitive:
     """One collision primitive in the canonical frame, with MuJoCo's size semantics."""
 
-    kind: Literal["box", "cylinder", "capsule"]
+    kind: Literal["box", "cylinder", "capsule", "mesh"]
     size: tuple[float, ...]
-    """box: half extents (3); cylinder and capsule: (radius, half length along local z)."""
+    """box: half extents (3); cylinder and capsule: (radius, half length along local z);
+    mesh: unused."""
     pos: tuple[float, float, float]
     quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     """Orientation (w, x, y, z) of the primitive's local frame."""
+    vertices: np.ndarray | None = field(default=None, compare=False)
+    """mesh: (V, 3) vertices of a convex piece, in the primitive's frame."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,8 @@ class ObjectInstance:
     """Material shininess in [0, 1] (inverse roughness)."""
     params: dict = field(default_factory=dict, compare=False)
     """The shape parameters drawn from the seed, for inspection."""
+    mass_on_collision: bool = False
+    """Mass from the collision pieces (a user mesh whose visual mesh is not watertight)."""
 
     @property
     def size(self) -> np.ndarray:
@@ -115,8 +120,8 @@ def centred(category: str, seed: int, parts: list[Part], collision: list[Primiti
         mesh = p.mesh.copy()
         mesh.apply_translation(-centre)
         moved_parts.append(Part(p.name, mesh, p.rgba))
-    moved_prims = [Primitive(c.kind, c.size, tuple(np.asarray(c.pos) - centre), c.quat)
-                   for c in collision]
+    moved_prims = [Primitive(c.kind, c.size, tuple(np.asarray(c.pos) - centre), c.quat,
+                             c.vertices) for c in collision]
     return ObjectInstance(category, seed, tuple(moved_parts), tuple(moved_prims), **kwargs)
 
 

@@ -79,36 +79,50 @@ def sample_layout(seed: int, n_objects: int, categories: Sequence[str] | None = 
         category = order[k % len(order)]
         inst_seed = instance_seed_for(split, int(rng.integers(1 << 30)))
         lying = category in LYING_CATEGORIES and rng.random() < lying_probability
-        size = make_instance(category, inst_seed).size
-        drawn.append((category, inst_seed, lying, footprint_radius(category, size, lying)))
-    # Largest footprints first: a greedy packing then rarely paints itself into a corner.
-    by_size = sorted(range(n_objects), key=lambda k: -drawn[k][3])
+        drawn.append((category, inst_seed, lying, make_instance(category, inst_seed).size))
+    return place(drawn, [None] * n_objects, rng, area, attempts, restarts)
+
+
+def place(objects: list[tuple[str, int, bool, np.ndarray]], fixed: list[Placement | None],
+          rng: np.random.Generator, area: PickArea = PickArea(), attempts: int = 200,
+          restarts: int = 20) -> list[Placement]:
+    """Placements for (category, instance seed, lying, size) objects, without overlap.
+
+    ``fixed[k]`` keeps object k where a scene file put it; the others are drawn
+    in ``area``, largest footprints first (a greedy packing then rarely paints
+    itself into a corner).
+    """
+    radii = [footprint_radius(c, size, lying) for c, _, lying, size in objects]
+    pinned = [(f.x, f.y, r) for f, r in zip(fixed, radii, strict=True) if f is not None]
+    free = sorted((k for k, f in enumerate(fixed) if f is None), key=lambda k: -radii[k])
     for _ in range(restarts):
-        centres = _pack([drawn[k][3] for k in by_size], rng, area, attempts)
+        centres = _pack([radii[k] for k in free], rng, area, attempts, pinned)
         if centres is not None:
             break
     else:
         raise LayoutError(
-            f"cannot place {n_objects} objects ({', '.join(d[0] for d in drawn)}) without"
+            f"cannot place {len(objects)} objects ({', '.join(o[0] for o in objects)}) without"
             " overlap; use fewer objects or smaller categories")
-    placed = [None] * n_objects
-    for k, (x, y) in zip(by_size, centres, strict=True):
-        category, inst_seed, lying, _ = drawn[k]
+    placed = list(fixed)
+    for k, (x, y) in zip(free, centres, strict=True):
+        category, inst_seed, lying, _ = objects[k]
         yaw = float(rng.uniform(-np.pi, np.pi))
         placed[k] = Placement(category, inst_seed, float(x), float(y), yaw, lying)
     return placed
 
 
-def _pack(radii: list[float], rng: np.random.Generator, area: PickArea, attempts: int
-          ) -> list[tuple[float, float]] | None:
-    """Centres for circles of ``radii`` inside ``area`` without overlap, or None."""
+def _pack(radii: list[float], rng: np.random.Generator, area: PickArea, attempts: int,
+          pinned: list[tuple[float, float, float]] = ()) -> list[tuple[float, float]] | None:
+    """Centres for circles of ``radii`` inside ``area``, clear of each other and of the
+    ``pinned`` (x, y, radius) circles, or None."""
+    taken = list(pinned)
     centres: list[tuple[float, float]] = []
     for radius in radii:
         for _ in range(attempts):
             x, y = rng.uniform(*area.x_range), rng.uniform(*area.y_range)
-            if all(np.hypot(x - cx, y - cy) >= radius + r + area.gap
-                   for (cx, cy), r in zip(centres, radii, strict=False)):
+            if all(np.hypot(x - cx, y - cy) >= radius + r + area.gap for cx, cy, r in taken):
                 centres.append((x, y))
+                taken.append((x, y, radius))
                 break
         else:
             return None

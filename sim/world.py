@@ -116,9 +116,14 @@ class World:
     # -- construction -----------------------------------------------------------------
     @classmethod
     def build(cls, placements: list[Placement], config: WorldConfig = WorldConfig(),
-              settle: bool = True) -> World:
-        """Compiles the world for ``placements``, homes the robot and settles the objects."""
-        instances = [make_instance(p.category, p.instance_seed) for p in placements]
+              settle: bool = True, instances: list[ObjectInstance] | None = None) -> World:
+        """Compiles the world for ``placements``, homes the robot and settles the objects.
+
+        ``instances`` (one per placement) replaces the procedural instances, e.g. for the
+        meshes of a scene file.
+        """
+        if instances is None:
+            instances = [make_instance(p.category, p.instance_seed) for p in placements]
         spec = cls._spec(placements, instances, config)
         model = spec.compile()
         data = mujoco.MjData(model)
@@ -246,8 +251,14 @@ def _add_object(spec: mujoco.MjSpec, i: int, placement: Placement, inst: ObjectI
     body = spec.worldbody.add_body(name=f"object_{i}", pos=pose[:3, 3], quat=_wxyz(pose[:3, :3]))
     body.add_freejoint(name=f"object_{i}_free")
     # Mass from the watertight visual meshes with exact inertia: MuJoCo's
-    # default (convex hull) over-estimated a mug's mass ~5x.
-    density = inst.mass_kg / sum(p.mesh.volume for p in inst.parts)
+    # default (convex hull) over-estimated a mug's mass ~5x. A user mesh that is
+    # not watertight carries its mass on its convex collision pieces instead.
+    if inst.mass_on_collision:
+        visual_density = 0.0
+        collision_density = inst.mass_kg / sum(_piece_volume(c) for c in inst.collision)
+    else:
+        visual_density = inst.mass_kg / sum(p.mesh.volume for p in inst.parts)
+        collision_density = 0.0
     for part in inst.parts:
         name = f"object_{i}_{part.name}"
         spec.add_mesh(name=name, uservert=part.mesh.vertices.astype(np.float32).ravel(),
@@ -256,14 +267,28 @@ def _add_object(spec: mujoco.MjSpec, i: int, placement: Placement, inst: ObjectI
         spec.add_material(name=name, rgba=list(part.rgba), shininess=inst.shininess,
                           specular=0.3 * inst.shininess)
         body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, material=name,
-                      contype=0, conaffinity=0, group=VISUAL_GROUP, density=density)
+                      contype=0, conaffinity=0, group=VISUAL_GROUP, density=visual_density)
     for k, prim in enumerate(inst.collision):
-        body.add_geom(name=f"object_{i}_collision_{k}", **_primitive_geom(prim),
-                      group=COLLISION_GROUP, density=0.0, condim=4,
+        name = f"object_{i}_collision_{k}"
+        if prim.kind == "mesh":
+            spec.add_mesh(name=name, uservert=np.asarray(prim.vertices, np.float32).ravel())
+        body.add_geom(name=name, **_primitive_geom(prim, name),
+                      group=COLLISION_GROUP, density=collision_density, condim=4,
                       friction=[inst.friction, 0.01, 0.001], rgba=[0.8, 0.2, 0.2, 0.4])
 
 
-def _primitive_geom(prim: Primitive) -> dict:
+def _piece_volume(prim: Primitive) -> float:
+    import trimesh
+
+    if prim.kind == "mesh":
+        return float(trimesh.convex.convex_hull(prim.vertices).volume)
+    raise ValueError(f"mass on collision needs mesh pieces, got {prim.kind}")
+
+
+def _primitive_geom(prim: Primitive, mesh_name: str) -> dict:
+    if prim.kind == "mesh":
+        return dict(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, pos=list(prim.pos),
+                    quat=list(prim.quat))
     kind = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
             "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}[prim.kind]
     size = list(prim.size) + [0.0] * (3 - len(prim.size))

@@ -1,0 +1,119 @@
+"""Scene files with meshes the test writes itself, rotated and scaled on purpose."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from grasping.cli import main
+
+# The file's meshes are turned and scaled (mm); R and scale in the scene file undo it.
+FILE_ROTATION = Rotation.from_euler("xz", [90, 30], degrees=True).as_matrix()
+FILE_SCALE = 1000.0
+
+
+def _cup() -> trimesh.Trimesh:
+    """A cup shell and a torus handle (the procedural mug's parts), fused into one mesh."""
+    from scenes.instance import make_instance
+
+    mug = make_instance("mug", 5)
+    return mug.part("body").mesh.union(mug.part("handle").mesh)  # +y up, handle toward +x
+
+
+SHAPES = {
+    "can": lambda: trimesh.creation.cylinder(radius=0.03, height=0.11, sections=48,
+                                             transform=trimesh.transformations.rotation_matrix(
+                                                 -np.pi / 2, [1, 0, 0])),
+    "camera": lambda: trimesh.creation.box(extents=[0.12, 0.08, 0.045]),
+    "mug": _cup,
+}
+
+
+def _write_scene(folder, objects):
+    path = folder / "scene.json"
+    path.write_text(json.dumps({"objects": objects}))
+    return path
+
+
+@pytest.fixture(scope="module")
+def mesh_scene(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("meshes")
+    expected, objects = {}, []
+    for k, (category, make) in enumerate(SHAPES.items()):
+        canonical = make()
+        expected[category] = canonical.extents
+        exported = canonical.copy()
+        exported.apply_transform(np.diag([FILE_SCALE] * 3 + [1.0]))
+        rot = np.eye(4)
+        rot[:3, :3] = FILE_ROTATION
+        exported.apply_transform(rot)
+        exported.export(folder / f"{category}.stl")
+        objects.append({"category": category, "visual": f"{category}.stl",
+                        "scale": 1 / FILE_SCALE, "R": FILE_ROTATION.T.tolist(),
+                        "mass_kg": 0.25, "placement": {"x": 0.4 + 0.15 * k, "y": 0.0,
+                                                        "yaw": 0.3 * k}})
+    objects.append({"category": "bowl", "instance_seed": 2000001})
+    return folder, _write_scene(folder, objects), expected
+
+
+def test_render_poses_and_sizes_match_the_constructed_meshes(mesh_scene, tmp_path):
+    folder, scene, expected = mesh_scene
+    assert main(["render", "--scene", str(scene), "--seed", "4", "--out", str(tmp_path)]) == 0
+    record = json.loads((tmp_path / "scene.json").read_text())
+    objects = {o["category"]: o for o in record["objects"]}
+    for k, category in enumerate(SHAPES):
+        o = objects[category]
+        np.testing.assert_allclose(o["size"], expected[category], atol=1e-3)
+        T = np.array(o["T_world_obj"])
+        yaw = 0.3 * k
+        c, s = np.cos(yaw), np.sin(yaw)
+        R_placed = np.array([[c, 0, s], [s, 0, -c], [0, 1, 0]])
+        angle = np.degrees(Rotation.from_matrix(T[:3, :3].T @ R_placed).magnitude())
+        assert angle < 0.5, (category, angle)
+        assert T[2, 3] == pytest.approx(expected[category][1] / 2, abs=2e-3)  # resting upright
+        assert o["instance_seed"] == -1
+    assert objects["bowl"]["instance_seed"] == 2000001  # procedural objects mix in
+
+
+def test_pick_runs_on_the_scene_file(mesh_scene, tmp_path):
+    _, scene, _ = mesh_scene
+    assert main(["pick", "--scene", str(scene), "--estimator", "oracle", "--no-video",
+                 "--out", str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["summary"]["attempted"] == 4
+
+
+def test_non_watertight_mesh_without_collision_says_what_to_do(tmp_path):
+    box = trimesh.creation.box(extents=[0.05, 0.1, 0.05])
+    open_box = trimesh.Trimesh(box.vertices, box.faces[:-2])
+    open_box.export(tmp_path / "open.stl")
+    scene = _write_scene(tmp_path, [{"category": "can", "visual": "open.stl", "mass_kg": 0.2}])
+    from scenes.scene_file import SceneFileError, load_scene_file
+
+    with pytest.raises(SceneFileError, match=r"object 0 \(can\): 'visual': .*not watertight.*"
+                       "collision"):
+        load_scene_file(scene)
+
+
+@pytest.mark.parametrize("entry, message", [
+    ({"category": "can", "visual": "missing.stl", "mass_kg": 0.2}, "'visual': mesh file"),
+    ({"category": "teapot", "instance_seed": 1}, "'category': unknown category 'teapot'"),
+    ({"category": "can", "visual": "box.stl", "mass_kg": -1}, "'mass_kg': must be a positive"),
+    ({"category": "can", "visual": "box.stl", "mass_kg": 0.2,
+      "R": [[1, 0, 0], [0, 1, 0], [0, 0, 2]]}, "'R': is not a rotation"),
+    ({"category": "can", "visual": "box.stl", "mass_kg": 0.2, "scale": 100},
+     "'visual': the transformed mesh .* larger than the table"),
+    ({"category": "can", "visual": "garbage.stl", "mass_kg": 0.2}, "'visual': cannot read"),
+])
+def test_bad_entries_name_the_object_and_field(tmp_path, capsys, entry, message):
+    trimesh.creation.box(extents=[0.05, 0.1, 0.05]).export(tmp_path / "box.stl")
+    (tmp_path / "garbage.stl").write_bytes(b"\x00not a mesh")
+    scene = _write_scene(tmp_path, [entry])
+    assert main(["render", "--scene", str(scene), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    import re
+
+    assert re.search(message, err), err
