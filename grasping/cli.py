@@ -369,8 +369,8 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from sim.menagerie import MenagerieMissing
     from sim.render import NoGLContext
 
-    return (UnknownCategory, LayoutError, SceneFileError, BadShard, BadCheckpoint, MenagerieMissing, NoGLContext,
-            PermissionError, FileNotFoundError)
+    return (UnknownCategory, LayoutError, SceneFileError, BadShard, BadCheckpoint,
+            MenagerieMissing, NoGLContext, PermissionError, FileNotFoundError)
 
 
 GL_HELP = ("install Mesa's EGL (apt-get install libegl1 libgl1-mesa-dri), or set MUJOCO_GL=osmesa"
