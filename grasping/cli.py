@@ -332,12 +332,16 @@ class View:
     """First scene's object count."""
     checkpoint: Path | None = None
     """Checkpoint folder for inkl-pose (default: the shipped one)."""
+    scene: Path | None = None
+    """A scene file for the first scene."""
 
     def run(self) -> None:
         from grasping.live import LiveApp, LiveConfig
 
         app = LiveApp(LiveConfig(host=self.host, port=self.port, seed=self.seed,
-                                 objects=self.objects), self.checkpoint)
+                                 objects=self.objects,
+                                 scene=str(self.scene) if self.scene else None),
+                      self.checkpoint)
         print(f"inkl-grasp viewer at {app.url()}  (Ctrl-C stops it)", flush=True)
         try:
             while True:

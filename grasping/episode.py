@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
@@ -136,9 +137,7 @@ class Episode:
             self._since_frame += dt
             if self._since_frame >= 1.0 / self.config.video_fps - 1e-9:
                 self._since_frame = 0.0
-                self.renderer.update_scene()
-                self.renderer.shaded_pass()
-                self.frames.append(np.flipud(self.renderer._rgb).copy())
+                self.frames.append(self.renderer.render_rgb())
         if self.on_tick is not None:
             self.on_tick()
 
@@ -252,8 +251,6 @@ class Episode:
 
     def _finish(self, obj, success: bool) -> None:
         """Parks a picked object beside the table, opens the hand and goes home."""
-        import mujoco
-
         data = self.world.data
         if success:
             slot = len(self.parked)

@@ -47,6 +47,8 @@ class LiveConfig:
     """First scene's seed."""
     objects: int = 5
     """First scene's object count."""
+    scene: str | None = None
+    """A scene file for the first scene (instead of seed and objects)."""
 
 
 class LiveApp:
@@ -66,7 +68,14 @@ class LiveApp:
         self._ticks = 0
         self.episode: Episode | None = None
         self._build_gui()
-        self.world = World.build(sample_layout(config.seed, config.objects))
+        if config.scene is not None:
+            from scenes.scene_file import load_scene_file, scene_placements
+
+            specs = load_scene_file(config.scene)
+            self.world = World.build(scene_placements(specs, config.seed),
+                                     instances=[s.instance for s in specs])
+        else:
+            self.world = World.build(sample_layout(config.seed, config.objects))
         self.view = SceneView(self.server, self.world)
         self.view.set_initial_camera()
         # OpenGL contexts belong to the thread that made them: every renderer

@@ -106,6 +106,12 @@ class FrameRenderer:
                      T_world_cam=self.world.T_world_cam(),
                      handle_visible=self._handle_visibility(np.flipud(geom_ids)))
 
+    def render_rgb(self) -> np.ndarray:
+        """(H, W, 3) uint8 of the current state: the shaded pass only (for videos)."""
+        self.update_scene()
+        self.shaded_pass()
+        return np.flipud(self._rgb).copy()
+
     def update_scene(self) -> None:
         """Copies the simulation state into the visual scene."""
         self._gl.make_current()

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+import trimesh
 from scipy.spatial.transform import Rotation
 
 from scenes.categories.mug import HANDLE_PART
@@ -278,8 +279,6 @@ def _add_object(spec: mujoco.MjSpec, i: int, placement: Placement, inst: ObjectI
 
 
 def _piece_volume(prim: Primitive) -> float:
-    import trimesh
-
     if prim.kind == "mesh":
         return float(trimesh.convex.convex_hull(prim.vertices).volume)
     raise ValueError(f"mass on collision needs mesh pieces, got {prim.kind}")

@@ -117,3 +117,15 @@ def test_bad_entries_name_the_object_and_field(tmp_path, capsys, entry, message)
     import re
 
     assert re.search(message, err), err
+
+
+def test_the_viewer_opens_a_scene_file(mesh_scene):
+    from grasping.live import LiveApp, LiveConfig
+
+    _, scene, _ = mesh_scene
+    app = LiveApp(LiveConfig(port=0, scene=str(scene)))
+    try:
+        app.wait_idle()
+        assert [o.category for o in app.world.objects] == ["can", "camera", "mug", "bowl"]
+    finally:
+        app.stop()
