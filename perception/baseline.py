@@ -31,18 +31,15 @@ def fit_table_plane(points: np.ndarray, rng: np.random.Generator, iterations: in
     """RANSAC plane n . p + d = 0 of camera-frame points (N, 3); n faces the camera."""
     if len(points) < 100:
         raise NoTablePlane(f"only {len(points)} background depth points")
-    best, best_count = None, -1
-    for _ in range(iterations):
-        a, b, c = points[rng.choice(len(points), 3, replace=False)]
-        n = np.cross(b - a, c - a)
-        if np.linalg.norm(n) < 1e-9:
-            continue
-        n /= np.linalg.norm(n)
-        d = -float(n @ a)
-        count = int((np.abs(points @ n + d) < threshold_m).sum())
-        if count > best_count:
-            best, best_count = (n, d), count
-    n, d = best
+    # All hypotheses at once: (iterations, 3) planes scored against every point.
+    a, b, c = (points[rng.integers(0, len(points), iterations)] for _ in range(3))
+    normals = np.cross(b - a, c - a)
+    lengths = np.linalg.norm(normals, axis=1)
+    keep = lengths > 1e-9
+    normals, a = normals[keep] / lengths[keep, None], a[keep]
+    offsets = -np.einsum("ij,ij->i", normals, a)
+    counts = (np.abs(points @ normals.T + offsets) < threshold_m).sum(axis=0)
+    n, d = normals[counts.argmax()], offsets[counts.argmax()]
     inliers = points[np.abs(points @ n + d) < threshold_m]
     # Least-squares refinement on the inliers.
     centre = inliers.mean(axis=0)
