@@ -52,3 +52,31 @@ def test_missing_gl_gives_one_line(tmp_path):
                          env=env, capture_output=True, text=True)
     assert run.returncode == 2
     assert run.stderr.strip().count("\n") == 0 and "MUJOCO_GL=bogus" in run.stderr
+
+
+def test_estimate_writes_the_design_json_with_the_shipped_checkpoint(tmp_path):
+    frame = tmp_path / "frame"
+    assert main(["render", "--seed", "1", "--objects", "3", "--out", str(frame)]) == 0
+    out = tmp_path / "estimates.json"
+    assert main(["estimate", "--frame", str(frame), "--out", str(out)]) == 0
+    record = json.loads(out.read_text())
+    assert record["estimator"] == "inkl-pose" and record["checkpoint"]
+    scene = json.loads((frame / "scene.json").read_text())
+    assert [e["object_id"] for e in record["estimates"]] == [o["id"] for o in scene["objects"]]
+    for e in record["estimates"]:
+        assert {"category", "R", "t", "size", "score", "valid", "reason"} <= set(e)
+        if e["valid"]:
+            R = np.array(e["R"])
+            np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-5)
+
+
+def test_pick_with_the_learned_estimator_writes_a_report(tmp_path):
+    assert main(["pick", "--seed", "2", "--objects", "2", "--no-video", "--out",
+                 str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["estimator"] == "inkl-pose" and report["summary"]["attempted"] == 2
+    for pick in report["picks"]:
+        assert pick["success"] or pick["reason"] in (
+            "no_grasp_found", "ik_failed", "collision", "missed", "slipped", "dropped",
+            "timeout")
+        assert pick["estimate"] is not None and "valid" in pick["estimate"]
