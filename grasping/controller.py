@@ -75,9 +75,7 @@ class ArmController:
                                          orientation_cost=config.orientation_cost,
                                          lm_damping=config.lm_damping)
         self.posture_task = mink.PostureTask(model, cost=config.posture_cost)
-        q_home = world.data.qpos.copy()
-        q_home[world.arm_qpos_adr] = HOME_QPOS
-        self.posture_task.set_target(q_home)
+        self.posture_task.set_target(_home_configuration(world))
         hand_geoms = [model.geom(g).name or g for g in range(model.ngeom)
                       if model.body(model.geom_bodyid[g]).name in (HAND_BODY, *FINGER_BODIES)
                       and model.geom_contype[g]]
@@ -88,9 +86,7 @@ class ArmController:
                                          minimum_distance_from_collisions=config.table_clearance_m,
                                          collision_detection_distance=0.05),
         ]
-        arm_dofs = {int(model.jnt_dofadr[model.joint(j).id]) for j in ARM_JOINTS}
-        frozen = [d for d in range(model.nv) if d not in arm_dofs]
-        self.constraints = [mink.DofFreezingTask(model, dof_indices=frozen)]
+        self.constraints = [_freeze_all_but_arm(model)]
         self.gripper_actuator = model.actuator(GRIPPER_ACTUATOR).id
         self.sync()
 
@@ -203,12 +199,24 @@ class ArmController:
 
 
 
-def home_tcp_pose(world: World) -> np.ndarray:
-    """TCP pose (4, 4) of the home posture."""
+def _home_configuration(world: World) -> np.ndarray:
+    """The world's current qpos with the arm at its home posture."""
     q = world.data.qpos.copy()
     q[world.arm_qpos_adr] = HOME_QPOS
-    return mink.Configuration(world.model, q).get_transform_frame_to_world(
-        TCP_SITE, "site").as_matrix()
+    return q
+
+
+def _freeze_all_but_arm(model: mujoco.MjModel) -> mink.DofFreezingTask:
+    """Objects' free joints and the finger slides held still: IK moves the arm only."""
+    arm_dofs = {int(model.jnt_dofadr[model.joint(j).id]) for j in ARM_JOINTS}
+    return mink.DofFreezingTask(model, dof_indices=[d for d in range(model.nv)
+                                                    if d not in arm_dofs])
+
+
+def home_tcp_pose(world: World) -> np.ndarray:
+    """TCP pose (4, 4) of the home posture."""
+    return mink.Configuration(world.model, _home_configuration(world)
+                              ).get_transform_frame_to_world(TCP_SITE, "site").as_matrix()
 
 
 def solve_reachability(world: World, target: np.ndarray, config: ControllerConfig =
@@ -228,12 +236,8 @@ def solve_reachability(world: World, target: np.ndarray, config: ControllerConfi
                           lm_damping=1e-3)
     task.set_target(mink.SE3.from_matrix(target))
     posture = mink.PostureTask(model, cost=1e-3)
-    q_home = world.data.qpos.copy()
-    q_home[world.arm_qpos_adr] = HOME_QPOS
-    posture.set_target(q_home)
-    arm_dofs = {int(model.jnt_dofadr[model.joint(j).id]) for j in ARM_JOINTS}
-    frozen = [mink.DofFreezingTask(model, dof_indices=[d for d in range(model.nv)
-                                                        if d not in arm_dofs])]
+    posture.set_target(_home_configuration(world))
+    frozen = [_freeze_all_but_arm(model)]
     limits = [mink.ConfigurationLimit(model)]
     dt = 0.05
     for _ in range(iterations):
