@@ -44,8 +44,11 @@ def test_one_bad_object_never_fails_the_batch(estimator):
     good = out[0]
     assert good.R.shape == (3, 3) and good.t.shape == (3,) and good.size.shape == (3,)
     assert good.keypoints.shape[1] == 3 and good.keypoints_nocs.shape == good.keypoints.shape
-    # Untrained weights: the translation is the points' mean plus a small offset.
-    assert np.all(np.isfinite(good.t)) and abs(good.t[2] - 0.8) < 0.5
+    assert np.all(np.isfinite(good.t)) and np.all(np.isfinite(good.R))
+    # The bad neighbours change nothing: the mug alone gives the same estimate.
+    alone = estimator.estimate(rgb, depth, K, [dets[0]])[0]
+    np.testing.assert_allclose(alone.t, good.t, atol=1e-5)
+    np.testing.assert_allclose(alone.R, good.R, atol=1e-5)
 
 
 def test_wrong_dtypes_and_shapes_are_named(estimator):
