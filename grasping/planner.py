@@ -4,7 +4,15 @@ For the object to pick, the category's canonical grasps (scaled by the
 estimated size, expanded over the symmetry) are posed by the estimated
 T_world_obj, then kept only if
 
-1. the feature fits the 8 cm opening with a margin;
+1. the feature fits the 8 cm opening with a margin. Its width is the smaller
+   of the estimated size's and the opening the target's observed points in
+   the fingers' closing sweep need (twice the farthest one from the TCP
+   along the closing axis: the fingers close symmetrically). So a size
+   estimated 2 cm too large does not rule out a graspable can; and of such
+   a can's grasps, those an estimated-translation error puts off-centre need
+   a wider opening, so a direction closing across the error wins. The
+   observed points never widen a feature: protrusions beside the pads (a
+   camera's lens) sit in the sweep without blocking the grasp;
 2. the approach does not come from below (approach z <= `max_approach_up`);
 3. the hand (palm and finger boxes) clears the table and the other objects
    (their observed points, or their estimated boxes when no points are
@@ -36,6 +44,8 @@ FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 PALM = (np.array([0.0, 0.0, -0.075]), np.array([0.032, 0.105, 0.031]))
 FINGER_HALF = np.array([0.011, 0.006, 0.029])
 FINGER_CENTRE_Z = -0.017
+MIN_SWEEP_POINTS = 8
+"""Observed points in the closing sweep needed to measure a width from them."""
 
 
 @dataclass(frozen=True)
@@ -126,6 +136,27 @@ def hand_boxes(T_world_tcp: np.ndarray, opening: float = GRIPPER_OPENING_M
     return boxes
 
 
+def observed_width(T_world_tcp: np.ndarray, points_world: np.ndarray | None) -> float | None:
+    """Opening (m) the fingers need to clear the observed points in their closing sweep.
+
+    The sweep is the slab the finger pads pass through from fully open to closed;
+    None when fewer than `MIN_SWEEP_POINTS` points lie in it.
+
+    Args:
+        T_world_tcp: (4, 4) grasp pose.
+        points_world: (N, 3) the target's observed points, world frame.
+    """
+    if points_world is None or len(points_world) == 0:
+        return None
+    local = (points_world - T_world_tcp[:3, 3]) @ T_world_tcp[:3, :3]
+    in_sweep = ((np.abs(local[:, 0]) <= FINGER_HALF[0])
+                & (np.abs(local[:, 2] - FINGER_CENTRE_Z) <= FINGER_HALF[2])
+                & (np.abs(local[:, 1]) <= GRIPPER_OPENING_M / 2 + 2 * FINGER_HALF[1]))
+    if int(in_sweep.sum()) < MIN_SWEEP_POINTS:
+        return None
+    return 2.0 * float(np.abs(local[in_sweep, 1]).max())
+
+
 def _lowest_z(centre, R, half) -> float:
     return float(centre[2] - np.sum(np.abs(R[2, :]) * half))
 
@@ -144,20 +175,22 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
         points = (target.points_world - T[:3, 3]) @ T[:3, :3]
     out = []
     for g in canonical_grasps(target.category, target.size, points):
-        if g.width > GRIPPER_OPENING_M - config.width_margin_m:
-            continue
         pose = target.T_world_obj @ g.T_obj_tcp
+        seen = observed_width(pose, target.points_world)
+        width = g.width if seen is None else min(g.width, seen)
+        if width > GRIPPER_OPENING_M - config.width_margin_m:
+            continue
         flipped = pose @ FLIP
         if _wrist_turn(flipped, T_home) < _wrist_turn(pose, T_home):
             pose = flipped
         approach = pose[:3, 2]
         if approach[2] > config.max_approach_up:
             continue
-        opening = min(GRIPPER_OPENING_M, g.width + config.opening_play_m)
+        opening = min(GRIPPER_OPENING_M, width + config.opening_play_m)
         if not _clear(pose, opening, target, others, config):
             continue
         score = g.prior + 0.3 * float(-approach[2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi
-        out.append(Grasp(pose, g.width, config.pre_grasp_offset_m, score, opening, g.name,
+        out.append(Grasp(pose, width, config.pre_grasp_offset_m, score, opening, g.name,
                          target.object_id))
     return sorted(out, key=lambda gr: -gr.score)
 

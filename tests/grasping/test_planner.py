@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 
 from grasping.grasps import canonical_grasps, tcp_pose
-from grasping.planner import ObjectBelief, _boxes_overlap, candidate_grasps, hand_boxes, pick_order
+from grasping.planner import (
+    ObjectBelief,
+    _boxes_overlap,
+    candidate_grasps,
+    hand_boxes,
+    observed_width,
+    pick_order,
+)
 
 HOME = tcp_pose([0.3, 0.0, 0.5], [0, 0, -1], [0, 1, 0])
 
@@ -53,6 +60,44 @@ def test_too_wide_features_and_blocked_grasps_are_filtered():
         T = wall.T_world_obj
         assert not any(_boxes_overlap(c, R, h, T[:3, 3], T[:3, :3], wall.size / 2)
                        for c, R, h in hand_boxes(g.T_world_tcp, g.opening))
+
+
+def _cylinder_points(centre, radius, height, n=4000, seed=0):
+    """(n, 3) points on the side and top of an upright cylinder standing at ``centre``."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(0, 2 * np.pi, n)
+    z = rng.uniform(0, height, n)
+    side = np.stack([radius * np.cos(phi), radius * np.sin(phi), z], axis=1)
+    r = radius * np.sqrt(rng.uniform(0, 1, n))
+    top = np.stack([r * np.cos(phi), r * np.sin(phi), np.full(n, height)], axis=1)
+    return np.concatenate([side, top]) + centre
+
+
+def test_observed_width_is_the_opening_the_points_need():
+    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    top = tcp_pose([0.5, 0.0, 0.10], [0, 0, -1], [0, 1, 0])
+    assert observed_width(top, points) == pytest.approx(0.054, abs=2e-3)
+    # 1.5 cm off-centre along the closing axis: one finger must open 1.5 cm further.
+    off = tcp_pose([0.5, 0.015, 0.10], [0, 0, -1], [0, 1, 0])
+    assert observed_width(off, points) == pytest.approx(0.084, abs=3e-3)
+    # ... across it, the sweep sees a slightly narrower chord.
+    across = tcp_pose([0.515, 0.0, 0.10], [0, 0, -1], [0, 1, 0])
+    assert observed_width(across, points) < 0.054
+    assert observed_width(top, points[:5]) is None  # too few points to tell
+
+
+def test_observed_points_overrule_a_too_wide_estimated_size():
+    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    wide = np.array([0.085, 0.12, 0.085])  # 3 cm too wide: no grasp from the size alone
+    assert candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), wide), [],
+                            HOME) == []
+    seen = candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), wide, points),
+                            [], HOME)
+    assert seen and all(g.width < 0.072 for g in seen)
+    # An estimated centre 1.5 cm off in world x: the best top grasp closes across the error.
+    shifted = ObjectBelief(0, "can", upright(0.515, 0.0, 0.0, 0.06), wide, points)
+    best_top = next(g for g in candidate_grasps(shifted, [], HOME) if g.source == "top")
+    assert abs(best_top.T_world_tcp[:3, 1] @ [1.0, 0.0, 0.0]) < 0.5
 
 
 def test_nothing_approaches_from_below_the_table():
