@@ -111,7 +111,7 @@ def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None 
 
     Args:
         points: (N, 3) observed points in the canonical frame; the laptop's lid
-            grasp is found from them.
+            grasp is found from them, and the camera gets more places to try.
     """
     sx, sy, sz = (float(v) for v in size)
     top, bottom = sy / 2, -sy / 2
@@ -138,10 +138,15 @@ def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None 
     if category == "camera":
         body_depth = min(0.045, sz)
         z_body = -sz / 2 + body_depth / 2  # the lens sticks out toward +z
+        # Beside the lens, and nearer the middle the better (less torque about the
+        # closing axis). Seen points let the planner find where the lens and grip
+        # leave room; without them, 0.35 of the width clears most lenses.
+        offsets = (np.linspace(-0.4, 0.4, 9) if points is not None else np.array([-0.35, 0.35]))
         # The prism hump stands ~1 cm above the body: reach 3.5 cm below the top.
-        return [CanonicalGrasp("body", tcp_pose([x, top - 0.035, z_body], DOWN,
-                                                [0.0, 0.0, 1.0]), body_depth, 1.0)
-                for x in (-0.35 * sx, 0.35 * sx)]
+        return [CanonicalGrasp("body", tcp_pose([f * sx, top - 0.035, z_body], DOWN,
+                                                [0.0, 0.0, 1.0]), body_depth,
+                               1.0 - 0.5 * abs(f))
+                for f in offsets]
     if category == "laptop":
         return laptop_lid_grasps(size, points)
     raise ValueError(f"no grasps for category {category!r}")

@@ -12,12 +12,15 @@ T_world_obj, then kept only if
    a can's grasps, those an estimated-translation error puts off-centre need
    a wider opening, so a direction closing across the error wins. The
    observed points never widen a feature: protrusions beside the pads (a
-   camera's lens) sit in the sweep without blocking the grasp;
+   camera's lens) sit in the sweep without blocking the grasp. A grasp whose
+   sweep holds none of the target's observed points would close on nothing
+   that was seen (a wrong estimate put it in empty space): dropped;
 2. the approach does not come from below (approach z <= `max_approach_up`);
 3. the hand (palm and finger boxes) clears the table and the other objects
    (their observed points, or their estimated boxes when no points are
-   known), at the grasp and along the approach; the palm also clears the
-   target itself;
+   known), at the grasp and along the approach; the palm and the open
+   fingers also clear the target's own observed points (the fingers come
+   down beside the feature, not on a lens, a grip or a handle);
 4. IK reaches the pre-grasp and the grasp (mink, kinematics only).
 
 Score = prior of the canonical grasp + 0.3 x verticality of the approach
@@ -64,6 +67,8 @@ class PlannerConfig:
     """Largest upward component of the approach direction."""
     max_ik_checks: int = 12
     """Most candidates (best first) checked with IK."""
+    finger_graze_m: float = 0.004
+    """Depth (m) by which an open finger may overlap the target's observed points."""
     opening_play_m: float = 0.03
     """Opening beyond the feature width: thin features (rims, handles, lids) get a narrower
     hand, which clears the table and neighbours better."""
@@ -177,6 +182,8 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
     for g in canonical_grasps(target.category, target.size, points):
         pose = target.T_world_obj @ g.T_obj_tcp
         seen = observed_width(pose, target.points_world)
+        if seen is None and points is not None:
+            continue
         width = g.width if seen is None else min(g.width, seen)
         if width > GRIPPER_OPENING_M - config.width_margin_m:
             continue
@@ -207,7 +214,10 @@ def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[
         margin = config.object_margin_m
         if any(_hits(box, other, margin) for other in others for box in boxes):
             return False
-        if _hits(boxes[0], target, 0.0):  # the palm must stay off the target itself
+        # The palm stays off the target itself, and the open fingers land beside it; a
+        # finger that only grazes it (an estimate a few mm off) slides down its side.
+        if _hits(boxes[0], target, 0.0) or any(_hits(box, target, -config.finger_graze_m)
+                                               for box in boxes[1:]):
             return False
     return True
 

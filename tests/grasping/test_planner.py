@@ -100,6 +100,31 @@ def test_observed_points_overrule_a_too_wide_estimated_size():
     assert abs(best_top.T_world_tcp[:3, 1] @ [1.0, 0.0, 0.0]) < 0.5
 
 
+def test_grasps_that_would_close_on_nothing_seen_are_dropped():
+    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    size = np.array([0.054, 0.12, 0.054])
+    assert candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, points),
+                            [], HOME)
+    # The estimate puts the can 10 cm from where its points are.
+    assert candidate_grasps(ObjectBelief(0, "can", upright(0.6, 0.0, 0.0, 0.06), size, points),
+                            [], HOME) == []
+
+
+def test_open_fingers_must_land_beside_the_target_not_on_it():
+    can = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    size = np.array([0.054, 0.12, 0.054])
+    free = candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, can),
+                            [], HOME)
+    # A knob sticking out of the can at +y, where a finger closing along y would come down.
+    rng = np.random.default_rng(1)
+    knob = rng.uniform([0.49, 0.040, 0.06], [0.51, 0.052, 0.11], (200, 3))
+    blocked = candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size,
+                                            np.concatenate([can, knob])), [], HOME)
+    closing_along_y = [g for g in free if g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99]
+    assert closing_along_y and len(blocked) < len(free)
+    assert not any(g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99 for g in blocked)
+
+
 def test_nothing_approaches_from_below_the_table():
     can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.04), np.array([0.06, 0.08, 0.06]))
     for g in candidate_grasps(can, [], HOME):
