@@ -8,6 +8,7 @@ fails them and noise does not.
 
 import pytest
 
+from grasping.cli import load_estimator
 from grasping.episode import Episode, OracleEstimator
 from scenes.instance import CATEGORIES
 from scenes.layout import sample_layout
@@ -15,6 +16,7 @@ from sim.world import World
 
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
+LEARNED_FLOOR = 8  # of 12 with the shipped checkpoint (measured 9/12: both lying bottles and a lying can missed)
 
 
 def _run(seed: int, categories, estimator_for):
@@ -26,12 +28,23 @@ def _run(seed: int, categories, estimator_for):
         episode.close()
 
 
-@pytest.mark.slow
-def test_oracle_picks_every_category():
-    results = [r for c in CATEGORIES for s in SEEDS for r in _run(s, (c,), OracleEstimator)]
+def _check_floor(name: str, estimator_for, floor: int) -> None:
+    results = [r for c in CATEGORIES for s in SEEDS for r in _run(s, (c,), estimator_for)]
     assert len(results) == len(CATEGORIES) * len(SEEDS)
     succeeded = sum(r.success for r in results)
     failures = [(r.category, r.reason) for r in results if not r.success]
-    print(f"oracle regression: {succeeded}/{len(results)} picked; failures {failures}")
-    assert succeeded >= ORACLE_FLOOR, failures
+    print(f"{name} regression: {succeeded}/{len(results)} picked; failures {failures}")
+    assert succeeded >= floor, failures
     assert all(r.reason for r in results if not r.success)  # every failure is named
+
+
+@pytest.mark.slow
+def test_oracle_picks_every_category():
+    _check_floor("oracle", OracleEstimator, ORACLE_FLOOR)
+
+
+@pytest.mark.slow
+def test_the_shipped_checkpoint_picks_above_its_floor():
+    """The demo's own path: estimated poses from the shipped checkpoint drive the grasps."""
+    estimator = load_estimator("inkl-pose", None)
+    _check_floor("inkl-pose", lambda world: estimator, LEARNED_FLOOR)
