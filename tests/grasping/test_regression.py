@@ -16,7 +16,8 @@ from sim.world import World
 
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
-LEARNED_FLOOR = 8  # of 12 with the shipped checkpoint (measured 9/12: both lying bottles and a lying can missed)
+# Of 12 with the shipped checkpoint; measured 9/12 (two lying bottles and a lying can missed).
+LEARNED_FLOOR = 8
 
 
 def _run(seed: int, categories, estimator_for):
