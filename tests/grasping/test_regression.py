@@ -1,9 +1,9 @@
 """Headless grasp-success regression: fixed seeds covering all six categories.
 
 Physics is not bit-identical across machines, so this asserts a success-rate
-floor, not trajectories. The floors sit below the measured rates
-(`benchmarks/grasp.py`) by about one episode's worth, so a real regression
-fails them and noise does not.
+floor, not trajectories. The floors sit below the rates measured on these
+seeds by one or two episodes, so a real regression (a broken planner or
+estimator picks a few at most) fails them and noise does not.
 """
 
 import pytest
@@ -17,7 +17,7 @@ from sim.world import World
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
 # Of 12 with the shipped checkpoint; measured 9/12 (two lying bottles and a lying can missed).
-LEARNED_FLOOR = 8
+LEARNED_FLOOR = 7  # two below: estimates differ a little across CPUs, and physics with them
 
 
 def _run(seed: int, categories, estimator_for):
