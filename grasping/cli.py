@@ -154,6 +154,8 @@ class Train:
     """Weight of the separation loss (paper: 10; see perception/losses.py on units)."""
     lr_half_cycle: int = 2000
     """Steps from the lowest to the highest cyclical learning rate."""
+    lying_weight: float = 1.0
+    """Sampling weight of bottles and cans lying on their side, relative to the rest."""
 
     def run(self) -> None:
         _preload_tcmalloc()
@@ -166,7 +168,7 @@ class Train:
                                    " write one with `inkl-grasp gen-data --out`")
         config = TrainConfig(preset=self.preset, hours=self.hours, max_steps=self.max_steps,
                              batch_size=self.batch_size, seed=self.seed, threads=self.threads,
-                             lr_half_cycle=self.lr_half_cycle)
+                             lr_half_cycle=self.lr_half_cycle, lying_weight=self.lying_weight)
         last = train(config, self.data, self.out, self.val, loss_config=LossConfig(
             w_sep=self.w_sep), command="inkl-grasp " + " ".join(sys.argv[1:]))
         print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")

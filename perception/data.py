@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from perception.preprocess import InvalidObject, prepare_object
 from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
-from scenes.instance import SYMMETRIC_CATEGORIES, category_id
+from scenes.instance import LYING_CATEGORIES, SYMMETRIC_CATEGORIES, category_id
 from scenes.layout import sample_layout
 
 FORMAT_VERSION = 1
@@ -208,6 +208,30 @@ def load_split(folder: str | Path) -> dict[str, np.ndarray]:
         raise BadShard(f"no shards in {folder}; write them with `inkl-grasp gen-data --out`")
     shards = [load_shard(p) for p in paths]
     return {name: np.concatenate([s[name] for s in shards]) for name in ARRAYS}
+
+
+def lying_mask(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """(N,) bool: the samples that are bottles or cans lying on their side.
+
+    Shards store poses in the camera frame, not the table's normal. Bowls,
+    mugs, cameras and laptops always stand upright, so their y axis in a frame
+    is that frame's table normal; a bottle or can whose y axis is more than 60
+    deg from it lies down. Frames holding only bottles and cans read as upright.
+    """
+    lying_ids = [category_id(c) for c in LYING_CATEGORIES]
+    may_lie = np.isin(arrays["category"], lying_ids)
+    y_axes = arrays["R"][:, :, 1]
+    out = np.zeros(len(may_lie), dtype=bool)
+    order = np.argsort(arrays["frame"], kind="stable")
+    frame = arrays["frame"][order]
+    for rows in np.split(order, np.flatnonzero(frame[1:] != frame[:-1]) + 1):
+        upright = rows[~may_lie[rows]]
+        if len(upright) == 0:
+            continue
+        normal = y_axes[upright[0]]
+        lying = rows[may_lie[rows]]
+        out[lying] = np.abs(y_axes[lying] @ normal) < 0.5
+    return out
 
 
 def read_meta(folder: str | Path) -> dict:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import signal
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -22,7 +23,7 @@ from tqdm import tqdm
 
 from perception.checkpoint import load_checkpoint, save_checkpoint
 from perception.config import LossConfig, ModelConfig, preset
-from perception.data import load_shard, load_split, read_meta
+from perception.data import load_shard, load_split, lying_mask, read_meta
 from perception.geometry import canonical_symmetric_rotation, random_rotation
 from perception.losses import inkl_losses
 from perception.metrics import evaluate_object, summarise
@@ -57,6 +58,9 @@ class TrainConfig:
     """Augmentation: random translation in [-x, x] per axis."""
     scale_range: tuple[float, float] = (0.8, 1.2)
     """Augmentation: random scale."""
+    lying_weight: float = 1.0
+    """Sampling weight of bottles and cans lying on their side, relative to the rest
+    (8 % of the samples; at weight 1 a 7k-step run never learned them)."""
     seed: int = 0
     """Seeds sampling, augmentation and initialisation."""
     threads: int = 2
@@ -96,7 +100,15 @@ class ShardPool:
             return 0
         parts = ([self.arrays] if self.arrays else []) + new
         self.arrays = {k: np.concatenate([p[k] for p in parts]) for k in new[0]}
+        self.lying = lying_mask(self.arrays)
         return sum(len(s["points"]) for s in new)
+
+    def sample(self, n: int, rng: np.random.Generator, lying_weight: float = 1.0) -> np.ndarray:
+        """(n,) sample indices, drawn with replacement; lying bottles and cans weighted."""
+        if lying_weight == 1.0:
+            return rng.integers(0, len(self), n)
+        weights = np.where(self.lying, lying_weight, 1.0)
+        return rng.choice(len(self), n, p=weights / weights.sum())
 
     def __len__(self) -> int:
         return len(self.arrays["points"])
@@ -235,9 +247,13 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
         atomic_write(state_path, lambda p: torch.save(blob, p))
 
     reason = "finished"
+    # A shell starts background jobs (nohup ... &) with SIGINT ignored, and kill sends
+    # SIGTERM: both should stop the run the way Ctrl-C does, saving a checkpoint.
+    handlers = {sig: signal.signal(sig, _raise_interrupt)
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         while elapsed < budget_s and (config.max_steps is None or step < config.max_steps):
-            index = rng.integers(0, len(pool), config.batch_size)
+            index = pool.sample(config.batch_size, rng, config.lying_weight)
             batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config, generator)
             output = model(batch["points"], batch["rgb"], batch["pixel_index"])
             terms = inkl_losses(output, training_target_rotation(batch), batch["t"], batch["size"],
@@ -272,12 +288,19 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
             if now - last_refresh > 60 * config.refresh_minutes:
                 pool.refresh()
                 last_refresh = now
-    except KeyboardInterrupt:  # Ctrl-C or SIGINT: keep what was learned
+    except KeyboardInterrupt:  # Ctrl-C, SIGINT or SIGTERM: keep what was learned
         reason = "interrupted"
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
     bar.close()
     save(reason)
     plot_training(out)
     return out / "last"
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def _log_validation(path: Path, step: int, samples: int, elapsed: float, summary: dict) -> None:

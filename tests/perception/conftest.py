@@ -4,14 +4,18 @@ import torch
 from perception.config import EncoderConfig, ModelConfig
 
 
-@pytest.fixture
-def tiny_config() -> ModelConfig:
+def tiny_model_config() -> ModelConfig:
     """A few-thousand-parameter INKL-Pose for fast tests."""
     return ModelConfig(n_points=128, d=32, n_kpt=16, stages=2, n_rec=64, n_fps=24, heads=2,
                        iakd_layers=1, d_state=4,
                        encoder=EncoderConfig(crop_size=32, d_rgb=16, d_geo=16, d_pos=8,
                                              cnn_width=8, sa_centres=(64, 16),
                                              sa_neighbours=8, sa_widths=(16, 32)))
+
+
+@pytest.fixture
+def tiny_config() -> ModelConfig:
+    return tiny_model_config()
 
 
 def fake_inputs(config: ModelConfig, batch: int = 3, seed: int = 0):

@@ -2,14 +2,19 @@
 
 import csv
 import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
 from perception.checkpoint import BadCheckpoint, load_checkpoint
-from perception.data import BadShard, GenConfig, generate, load_shard, load_split
-from perception.train import TrainConfig, make_batch, train
+from perception.data import BadShard, GenConfig, generate, load_shard, load_split, lying_mask
+from perception.train import ShardPool, TrainConfig, make_batch, train
 
 
 @pytest.fixture(scope="module")
@@ -96,3 +101,52 @@ def test_bad_checkpoints_are_reported(tiny_config, tmp_path):
     (folder / "config.json").write_text(json.dumps(meta))
     with pytest.raises(BadCheckpoint, match="does not describe"):
         load_checkpoint(folder)
+
+
+def test_lying_bottles_and_cans_are_told_by_the_upright_objects_of_their_frame():
+    from scipy.spatial.transform import Rotation
+
+    from scenes.instance import category_id
+
+    camera = Rotation.from_euler("x", 120, degrees=True).as_matrix()  # looks down at the table
+    lie = Rotation.from_euler("x", 90, degrees=True).as_matrix()
+    turn = Rotation.from_euler("y", 40, degrees=True).as_matrix()  # heading: still upright
+    rows = [("mug", 0, camera @ turn), ("bottle", 0, camera), ("can", 0, camera @ lie),
+            ("bottle", 0, camera @ turn @ lie), ("bottle", 1, camera @ lie)]
+    arrays = {"category": np.array([category_id(c) for c, _, _ in rows], np.int8),
+              "frame": np.array([f for _, f, _ in rows], np.int32),
+              "R": np.stack([R for _, _, R in rows]).astype(np.float32)}
+    # Frame 1 holds a bottle alone: no upright reference, read as upright.
+    assert lying_mask(arrays).tolist() == [False, False, True, True, False]
+
+
+def test_lying_samples_are_drawn_by_their_weight(tiny_data):
+    pool = ShardPool(tiny_data)
+    pool.lying = np.arange(len(pool)) == 0
+    draws = pool.sample(4000, np.random.default_rng(0), lying_weight=9.0)
+    expected = 9.0 / (9.0 + len(pool) - 1)
+    assert abs(np.mean(draws == 0) - expected) < 0.25 * expected
+
+
+def test_sigterm_stops_a_background_run_with_a_checkpoint(tiny_data, tmp_path):
+    """`nohup inkl-grasp train ... &` ignores SIGINT; kill (SIGTERM) must save, not lose."""
+    run = tmp_path / "run"
+    script = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+        "from perception.train import TrainConfig, train\n"
+        "from tests.perception.conftest import tiny_model_config\n"
+        "train(TrainConfig(batch_size=4, max_steps=100000, log_every=1, val_every=10**9,\n"
+        "                  checkpoint_minutes=1e9), sys.argv[1], sys.argv[2],\n"
+        "      model_config=tiny_model_config(), progress=False)\n")
+    job = subprocess.Popen([sys.executable, "-c", script, str(tiny_data), str(run)],
+                           cwd=Path(__file__).parents[2])
+    deadline = time.monotonic() + 120
+    while not ((run / "log.csv").exists() and len(_totals(run)) >= 2):
+        assert job.poll() is None and time.monotonic() < deadline, "training did not start"
+        time.sleep(0.2)
+    job.send_signal(signal.SIGTERM)
+    assert job.wait(timeout=60) == 0
+    state = torch.load(run / "train_state.pt", weights_only=True)
+    _, meta = load_checkpoint(run / "last")
+    assert 2 <= state["step"] < 100000 and meta["info"]["step"] == state["step"]
+    assert meta["info"]["saved_because"] == "interrupted"
