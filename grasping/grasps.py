@@ -12,8 +12,9 @@ the GRASP-NOTES.md measurements (what held each category 5/5):
   narrow enough;
 - camera: top-down across the body depth, beside the lens (a centred grasp
   hits the lens);
-- laptop: the lid's top edge, closing across the lid (found from the observed
-  points; a closed laptop lying flat in the middle of the table has no grasp).
+- laptop: the lid's top edge, or its side edges, closing across the lid (a
+  plane fitted to the observed points above the base; a closed laptop lying
+  flat in the middle of the table has no grasp).
 
 Symmetric objects are expanded over rotations about y. Rim and edge grasps aim
 a few millimetres below the estimated top (a 2 cm upward pose error closed the
@@ -70,6 +71,9 @@ def _tangent(phi: float) -> np.ndarray:
 
 
 DOWN = np.array([0.0, -1.0, 0.0])
+Y_UP = np.array([0.0, 1.0, 0.0])
+LID_ABOVE_BASE_M = 0.03
+"""Laptop points this high above the cloud's lowest are the lid (bases are <= 2 cm)."""
 
 
 def side_grasps(y: float, width: float, prior: float, n: int = 16, centre=(0.0, 0.0),
@@ -105,13 +109,14 @@ def rim_grasps(rim_radius: float, y_top: float, slope: float, prior: float,
     return out
 
 
-def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None = None
-                     ) -> list[CanonicalGrasp]:
+def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None = None,
+                     table_up: np.ndarray = Y_UP) -> list[CanonicalGrasp]:
     """Every canonical grasp of a ``category`` object of extents ``size`` (x, y, z).
 
     Args:
         points: (N, 3) observed points in the canonical frame; the laptop's lid
             grasp is found from them, and the camera gets more places to try.
+        table_up: (3,) the table normal in the canonical frame.
     """
     sx, sy, sz = (float(v) for v in size)
     top, bottom = sy / 2, -sy / 2
@@ -148,30 +153,50 @@ def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None 
                                1.0 - 0.5 * abs(f))
                 for f in offsets]
     if category == "laptop":
-        return laptop_lid_grasps(size, points)
+        return laptop_lid_grasps(size, points, table_up)
     raise ValueError(f"no grasps for category {category!r}")
 
 
-def laptop_lid_grasps(size: np.ndarray, points: np.ndarray | None) -> list[CanonicalGrasp]:
+def laptop_lid_grasps(size: np.ndarray, points: np.ndarray | None,
+                      table_up: np.ndarray = Y_UP) -> list[CanonicalGrasp]:
     """Pinches of the lid's top edge, closing across the lid, from the observed points.
 
-    The lid is the part of the cloud well above the base; its principal
-    direction in the y-z plane runs from the hinge to the top edge.
+    The lid is the part of the cloud more than `LID_ABOVE_BASE_M` above its
+    lowest points (the base on the table). A plane fitted to it (3D PCA: the
+    least direction is its normal) gives the closing direction; the in-plane
+    direction nearest to the table's up runs from the hinge to the top edge.
+    Measuring from the table and the cloud rather than the estimated pose keeps
+    the grasp on the lid when the estimate is off (a 20 deg heading error
+    turned the old y-z projection of the lid, and the fingers closed on its face).
+
+    Args:
+        table_up: (3,) the table normal in the canonical frame (the estimate's y
+            axis may be tilted by 20 deg).
     """
-    sx, sy, _ = (float(v) for v in size)
-    if points is None or sy < 0.05:
+    if points is None or float(size[1]) < 0.05:
         return []  # closed: a flat slab with no edge the fingers can reach
-    lid = points[points[:, 1] > -sy / 2 + 0.03]
+    height = points @ table_up
+    lid = points[height > np.percentile(height, 1) + LID_ABOVE_BASE_M]
     if len(lid) < 20:
         return []
-    yz = lid[:, 1:]
-    centre = yz.mean(axis=0)
-    direction = np.linalg.svd(yz - centre, full_matrices=False)[2][0]
-    if direction[0] < 0:
-        direction = -direction  # hinge -> top edge goes up
-    extent = float(np.percentile((yz - centre) @ direction, 98))
-    edge = centre + (extent - RIM_DEPTH_M) * direction
-    up = np.array([0.0, direction[0], direction[1]])
-    normal = np.array([0.0, -direction[1], direction[0]])
-    return [CanonicalGrasp("lid", tcp_pose([x, edge[0], edge[1]], -up, normal), 0.01, 1.0)
-            for x in (0.0, -0.2 * sx, 0.2 * sx)]
+    centre = lid.mean(axis=0)
+    normal = np.linalg.svd(lid - centre, full_matrices=False)[2][2]
+    up = table_up - (table_up @ normal) * normal
+    if np.linalg.norm(up) < 0.25:
+        return []  # the fitted plane lies within 15 deg of flat: no lid standing up
+    up /= np.linalg.norm(up)
+    hinge = np.cross(up, normal)
+    local = lid - centre
+    extent = float(np.percentile(local @ up, 98))
+    lo, hi = np.percentile(local @ hinge, [2, 98])
+    edge = centre + (extent - RIM_DEPTH_M) * up + 0.5 * (lo + hi) * hinge
+    grasps = [CanonicalGrasp("lid", tcp_pose(edge + f * (hi - lo) * hinge, -up, normal), 0.01,
+                             1.0) for f in (0.0, -0.2, 0.2)]
+    # The lid's side edges, approached across the hinge: a lid leaning back far
+    # from the base puts its top edge out of the arm's reach.
+    middle = centre + 0.5 * (lo + hi) * hinge
+    for side, end in ((1.0, hi), (-1.0, lo)):
+        position = middle + (end - 0.5 * (lo + hi) - side * RIM_DEPTH_M) * hinge
+        grasps.append(CanonicalGrasp("lid_side", tcp_pose(position, -side * hinge, normal),
+                                     0.01, 0.6))
+    return grasps

@@ -179,7 +179,8 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
         T = target.T_world_obj
         points = (target.points_world - T[:3, 3]) @ T[:3, :3]
     out = []
-    for g in canonical_grasps(target.category, target.size, points):
+    table_up = target.T_world_obj[2, :3]  # world +z in the canonical frame
+    for g in canonical_grasps(target.category, target.size, points, table_up):
         pose = target.T_world_obj @ g.T_obj_tcp
         seen = observed_width(pose, target.points_world)
         if seen is None and points is not None:

@@ -1,0 +1,53 @@
+"""Canonical grasps: the laptop's lid grasps found from its observed points."""
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from grasping.grasps import RIM_DEPTH_M, laptop_lid_grasps
+
+SIZE = np.array([0.32, 0.22, 0.24])
+
+
+def _laptop_points(lid_angle_deg: float, heading_error_deg: float, seed: int = 0):
+    """Points of a base slab and an open lid (hinge along x at the base's back edge),
+    in a canonical frame turned by ``heading_error_deg`` about y (a wrong estimate).
+    Returns the points and, in the same frame, the lid's top-edge centre and normal."""
+    rng = np.random.default_rng(seed)
+    sx, sy, sz = SIZE
+    base = np.column_stack([rng.uniform(-sx / 2, sx / 2, 800), np.full(800, -sy / 2 + 0.01),
+                            rng.uniform(-sz / 2, sz / 2, 800)])
+    tilt = np.deg2rad(lid_angle_deg - 90.0)  # 90 deg: upright; more leans back (-z)
+    up = np.array([0.0, np.cos(tilt), -np.sin(tilt)])
+    hinge = np.array([0.0, -sy / 2 + 0.02, -sz / 2 + 0.01])
+    u, x = rng.uniform(0.0, 0.2, 1500), rng.uniform(-sx / 2, sx / 2, 1500)
+    lid = hinge + u[:, None] * up + x[:, None] * np.array([1.0, 0.0, 0.0])
+    turn = Rotation.from_euler("y", heading_error_deg, degrees=True).as_matrix()
+    points = np.vstack([base, lid]) @ turn  # = turn.T applied to each point
+    edge = (hinge + 0.2 * up) @ turn
+    normal = np.cross([1.0, 0.0, 0.0], up) @ turn
+    return points, edge, normal, up @ turn
+
+
+def test_the_lid_grasp_closes_across_the_lid_at_its_top_edge_despite_a_heading_error():
+    for angle, error in ((95.0, 0.0), (120.0, 25.0), (110.0, -40.0)):
+        points, edge, normal, up = _laptop_points(angle, error)
+        grasps = laptop_lid_grasps(SIZE, points)
+        assert [g.name for g in grasps] == ["lid"] * 3 + ["lid_side"] * 2
+        for side in grasps[3:]:  # across the hinge, closing across the lid
+            assert abs(side.T_obj_tcp[:3, 1] @ normal) > np.cos(np.deg2rad(3))
+            assert abs(side.T_obj_tcp[:3, 2] @ up) < np.sin(np.deg2rad(3))
+        middle = grasps[0].T_obj_tcp
+        closing, approach = middle[:3, 1], middle[:3, 2]
+        assert abs(closing @ normal) > np.cos(np.deg2rad(3)), (angle, error)
+        assert approach @ up < -np.cos(np.deg2rad(3)), (angle, error)
+        # The fingertip centre sits RIM_DEPTH_M below the edge, near the lid's middle.
+        expected = edge - RIM_DEPTH_M * up
+        assert np.linalg.norm(middle[:3, 3] - expected) < 0.01, (angle, error)
+
+
+def test_a_closed_laptop_or_a_cloud_without_a_lid_has_no_lid_grasp():
+    points, *_ = _laptop_points(100.0, 0.0)
+    assert laptop_lid_grasps(np.array([0.32, 0.03, 0.24]), points) == []
+    base_only = points[points[:, 1] < -SIZE[1] / 2 + 0.02]
+    assert laptop_lid_grasps(SIZE, base_only) == []
+    assert laptop_lid_grasps(SIZE, None) == []
