@@ -87,7 +87,7 @@ def side_grasps(y: float, width: float, prior: float, n: int = 16, centre=(0.0, 
     return out
 
 
-def top_grasps(y: float, width: float, prior: float, n: int = 8, position=(0.0, 0.0),
+def top_grasps(y: float, width: float, prior: float, n: int = 16, position=(0.0, 0.0),
                name: str = "top") -> list[CanonicalGrasp]:
     """Top-down approaches, the closing direction turned in steps about y."""
     pos = np.array([position[0], y, position[1]])

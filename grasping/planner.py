@@ -38,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps
 
@@ -49,6 +50,11 @@ FINGER_HALF = np.array([0.011, 0.006, 0.029])
 FINGER_CENTRE_Z = -0.017
 MIN_SWEEP_POINTS = 8
 """Observed points in the closing sweep needed to measure a width from them."""
+TOP_DOWN_COS = 0.9
+"""Canonical grasps approaching down the object's y axis, on an estimate whose y axis is
+this close to the table normal, are top-down grasps (levelled, lowered to the seen top)."""
+SINK_MIN_M = 0.015
+"""A top-down grasp is lowered only where the seen top is this far below the estimated."""
 
 
 @dataclass(frozen=True)
@@ -162,6 +168,47 @@ def observed_width(T_world_tcp: np.ndarray, points_world: np.ndarray | None) -> 
     return 2.0 * float(np.abs(local[in_sweep, 1]).max())
 
 
+def _levelled(T_world_obj: np.ndarray) -> np.ndarray:
+    """The estimated pose tilted about its centre until its y axis is the table normal.
+
+    Top-down grasps are posed by this: objects rest on the table, so their ideal
+    approach is straight down; the estimate's tilt (often 5-10 deg) would only
+    tip the fingers and shift them off the axis.
+    """
+    tilt, _ = Rotation.align_vectors([[0.0, 0.0, 1.0]], [T_world_obj[:3, 1]])
+    level = T_world_obj.copy()
+    level[:3, :3] = tilt.as_matrix() @ T_world_obj[:3, :3]
+    return level
+
+
+def _down_to_seen_top(pose: np.ndarray, target: ObjectBelief) -> np.ndarray:
+    """A top-down grasp lowered to keep its depth below the observed top, where the
+    target's seen points under the fingers end lower than its estimated box.
+
+    The canonical grasp aims some depth below the estimated top; an estimate too
+    tall (or an object on its side read as standing) would close the fingers
+    above the object. The estimate only ever sinks, never rises, and only when the
+    seen top is `SINK_MIN_M` or more below the box's (a camera's top beside its
+    prism hump is a centimetre below the box top, by design of its grasp).
+    """
+    if target.points_world is None or len(target.points_world) == 0:
+        return pose
+    local = (target.points_world - pose[:3, 3]) @ pose[:3, :3]
+    under = ((np.abs(local[:, 0]) <= FINGER_HALF[0])
+             & (np.abs(local[:, 1]) <= GRIPPER_OPENING_M / 2))
+    if int(under.sum()) < MIN_SWEEP_POINTS:
+        return pose
+    T = target.T_world_obj
+    estimated_top = T[2, 3] + float(np.abs(T[2, :3]) @ np.asarray(target.size)) / 2
+    depth = estimated_top - pose[2, 3]
+    seen_top = float(target.points_world[under, 2].max())
+    if seen_top - depth >= pose[2, 3] - SINK_MIN_M:
+        return pose
+    lowered = pose.copy()
+    lowered[2, 3] = seen_top - depth
+    return lowered
+
+
 def _lowest_z(centre, R, half) -> float:
     return float(centre[2] - np.sum(np.abs(R[2, :]) * half))
 
@@ -181,7 +228,11 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
     out = []
     table_up = target.T_world_obj[2, :3]  # world +z in the canonical frame
     for g in canonical_grasps(target.category, target.size, points, table_up):
-        pose = target.T_world_obj @ g.T_obj_tcp
+        if g.T_obj_tcp[1, 2] < -TOP_DOWN_COS and target.T_world_obj[2, 1] > TOP_DOWN_COS:
+            # Approaching down the canonical y axis of an object standing up.
+            pose = _down_to_seen_top(_levelled(target.T_world_obj) @ g.T_obj_tcp, target)
+        else:
+            pose = target.T_world_obj @ g.T_obj_tcp
         seen = observed_width(pose, target.points_world)
         if seen is None and points is not None:
             continue

@@ -136,3 +136,38 @@ def test_pick_order_is_nearest_first():
     far = ObjectBelief(0, "can", upright(0.7, 0.0, 0, 0.05), np.ones(3) * 0.05)
     near = ObjectBelief(1, "can", upright(0.4, 0.1, 0, 0.05), np.ones(3) * 0.05)
     assert [b.object_id for b in pick_order([far, near])] == [1, 0]
+
+
+def _tilted(T: np.ndarray, deg: float) -> np.ndarray:
+    """T turned by ``deg`` about the world x axis through its centre (an estimate's tilt)."""
+    c, s = np.cos(np.deg2rad(deg)), np.sin(np.deg2rad(deg))
+    out = T.copy()
+    out[:3, :3] = np.array([[1, 0, 0], [0, c, -s], [0, s, c]]) @ T[:3, :3]
+    return out
+
+
+def test_top_down_grasps_of_a_tilted_estimate_come_straight_down_over_its_centre():
+    size = np.array([0.06, 0.12, 0.06])
+    can = ObjectBelief(0, "can", _tilted(upright(0.5, 0.1, 0.3, 0.06), 12.0), size)
+    tops = [g for g in candidate_grasps(can, [], HOME) if g.source == "top"]
+    assert tops
+    for g in tops:
+        np.testing.assert_allclose(g.T_world_tcp[:3, 2], [0, 0, -1], atol=1e-9)
+        np.testing.assert_allclose(g.T_world_tcp[:3, 3], [0.5, 0.1, 0.10], atol=1e-9)
+    # The side grasps keep the estimate's tilt: they are posed by it, not levelled.
+    sides = [g for g in candidate_grasps(can, [], HOME) if g.source == "side"]
+    assert sides and max(abs(g.T_world_tcp[2, 1]) for g in sides) > 0.1
+
+
+def test_top_down_grasps_sink_to_the_seen_top_of_an_estimate_too_tall():
+    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.08)  # an 8 cm can
+    tall = np.array([0.054, 0.14, 0.054])  # estimated 14 cm: its top 6 cm too high
+    can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.07), tall, points)
+    tops = [g for g in candidate_grasps(can, [], HOME) if g.source == "top"]
+    seen_top = points[:, 2].max()
+    assert tops and all(abs(g.T_world_tcp[2, 3] - (seen_top - 0.02)) < 1e-9 for g in tops)
+    # A top within SINK_MIN_M of the estimated one keeps the estimate's depth.
+    close = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.045), np.array([0.054, 0.09, 0.054]),
+                         points)
+    tops = [g for g in candidate_grasps(close, [], HOME) if g.source == "top"]
+    assert tops and all(abs(g.T_world_tcp[2, 3] - (0.09 - 0.02)) < 1e-9 for g in tops)
