@@ -23,8 +23,13 @@ T_world_obj, then kept only if
    down beside the feature, not on a lens, a grip or a handle);
 4. IK reaches the pre-grasp and the grasp (mink, kinematics only).
 
+A grasp whose open finger would land on the target is slid along its closing
+axis (5 or 10 mm, while the feature stays between the fingers) before it is
+given up. Top-down grasps of an object standing up are levelled and sink to
+the seen top (`_levelled`, `_down_to_seen_top`).
+
 Score = prior of the canonical grasp + 0.3 x verticality of the approach
-- 0.2 x (wrist turn from the home posture / pi). Each grasp is also tried with
+- 0.2 x (wrist turn from the home posture / pi) - 5 x slide (m). Each grasp is also tried with
 the closing axis flipped by 180 deg (the same grasp for a parallel gripper);
 the flip that turns the wrist less is kept, which avoided an IK local minimum
 at a joint limit in the measurements.
@@ -53,6 +58,9 @@ MIN_SWEEP_POINTS = 8
 TOP_DOWN_COS = 0.9
 """Canonical grasps approaching down the object's y axis, on an estimate whose y axis is
 this close to the table normal, are top-down grasps (levelled, lowered to the seen top)."""
+CLOSING_SHIFTS_M = (0.0, -0.005, 0.005, -0.01, 0.01)
+"""Slides along the closing axis tried, in order, when an open finger would land on the
+target (an estimate a centimetre off puts a finger on a camera's lens or a bottle's side)."""
 SINK_MIN_M = 0.015
 """A top-down grasp is lowered only where the seen top is this far below the estimated."""
 
@@ -233,25 +241,40 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
             pose = _down_to_seen_top(_levelled(target.T_world_obj) @ g.T_obj_tcp, target)
         else:
             pose = target.T_world_obj @ g.T_obj_tcp
-        seen = observed_width(pose, target.points_world)
-        if seen is None and points is not None:
-            continue
-        width = g.width if seen is None else min(g.width, seen)
-        if width > GRIPPER_OPENING_M - config.width_margin_m:
+        if pose[2, 2] > config.max_approach_up:
             continue
         flipped = pose @ FLIP
         if _wrist_turn(flipped, T_home) < _wrist_turn(pose, T_home):
             pose = flipped
-        approach = pose[:3, 2]
-        if approach[2] > config.max_approach_up:
-            continue
-        opening = min(GRIPPER_OPENING_M, width + config.opening_play_m)
-        if not _clear(pose, opening, target, others, config):
-            continue
-        score = g.prior + 0.3 * float(-approach[2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi
-        out.append(Grasp(pose, width, config.pre_grasp_offset_m, score, opening, g.name,
-                         target.object_id))
+        for shift in CLOSING_SHIFTS_M:
+            shifted = pose.copy()
+            shifted[:3, 3] += shift * pose[:3, 1]
+            fit = _fit(shifted, g.width, target, points is not None, config)
+            if fit is None:
+                continue
+            width, opening = fit
+            if abs(shift) > (opening - width) / 2 - 0.005:
+                continue  # the feature would no longer sit between the open fingers
+            if not _clear(shifted, opening, target, others, config):
+                continue
+            score = (g.prior + 0.3 * float(-pose[2, 2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi
+                     - 5.0 * abs(shift))
+            out.append(Grasp(shifted, width, config.pre_grasp_offset_m, score, opening, g.name,
+                             target.object_id))
+            break
     return sorted(out, key=lambda gr: -gr.score)
+
+
+def _fit(pose: np.ndarray, feature_width: float, target: ObjectBelief, seen_required: bool,
+         config: PlannerConfig) -> tuple[float, float] | None:
+    """(width, opening) of a grasp, or None when its sweep sees nothing or it is too wide."""
+    seen = observed_width(pose, target.points_world)
+    if seen is None and seen_required:
+        return None
+    width = feature_width if seen is None else min(feature_width, seen)
+    if width > GRIPPER_OPENING_M - config.width_margin_m:
+        return None
+    return width, min(GRIPPER_OPENING_M, width + config.opening_play_m)
 
 
 def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[ObjectBelief],

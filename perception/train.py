@@ -150,12 +150,24 @@ def augment(batch: dict, config: TrainConfig, generator: torch.Generator) -> dic
     return out
 
 
-def training_target_rotation(batch: dict) -> torch.Tensor:
-    """R with y-symmetric objects (and handle-hidden mugs) canonicalised about y."""
+def training_target_rotation(batch: dict, R_pred: torch.Tensor | None = None) -> torch.Tensor:
+    """R with y-symmetric objects (and handle-hidden mugs) canonicalised about y.
+
+    With ``R_pred`` (B, 3, 3), the representative is the one nearest to the
+    prediction, so the loss sees only the error that the symmetry does not
+    forgive. Without it, the fixed NOCS/SPD choice R[0,2] == R[2,0]: that choice
+    is made for a y-up camera; in this OpenCV (y-down) frame an upright object's
+    y axis lies near where it is undefined (its defining norm is 0.08-0.46 for
+    upright bottles and cans), so the targets' x and z flipped from frame to frame.
+    """
     sym = batch["symmetric"] | ((batch["category"] == MUG) & ~batch["handle_visible"])
     R = batch["R"].clone()
     if sym.any():
-        R[sym] = canonical_symmetric_rotation(R[sym])
+        if R_pred is None:
+            R[sym] = canonical_symmetric_rotation(R[sym])
+        else:
+            P = R_pred[sym].detach()
+            R[sym] = P @ canonical_symmetric_rotation(P.transpose(1, 2) @ R[sym])
     return R
 
 
@@ -163,7 +175,7 @@ def conventions(model_config: ModelConfig, data_meta: dict) -> dict:
     """The data conventions a checkpoint was trained with, checked by the estimator."""
     return {"n_points": model_config.n_points, "crop_size": model_config.encoder.crop_size,
             "crop_margin": 0.1, "camera_frame": "opencv", "units": "metres",
-            "symmetric_canonicalisation": "R[0,2] == R[2,0] about y (NOCS/SPD)",
+            "symmetric_canonicalisation": "about y, the representative nearest the prediction",
             "mug_symmetric_when_handle_hidden": True,
             "data": {k: data_meta.get(k) for k in ("depth_noise", "crop_size", "n_points")}}
 
@@ -256,7 +268,7 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
             index = pool.sample(config.batch_size, rng, config.lying_weight)
             batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config, generator)
             output = model(batch["points"], batch["rgb"], batch["pixel_index"])
-            terms = inkl_losses(output, training_target_rotation(batch), batch["t"], batch["size"],
+            terms = inkl_losses(output, training_target_rotation(batch, output.R), batch["t"], batch["size"],
                                 loss_config, mc.n_fps)
             optimizer.zero_grad(set_to_none=True)
             terms["total"].backward()

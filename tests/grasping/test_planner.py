@@ -151,9 +151,12 @@ def test_top_down_grasps_of_a_tilted_estimate_come_straight_down_over_its_centre
     can = ObjectBelief(0, "can", _tilted(upright(0.5, 0.1, 0.3, 0.06), 12.0), size)
     tops = [g for g in candidate_grasps(can, [], HOME) if g.source == "top"]
     assert tops
-    for g in tops:
+    np.testing.assert_allclose(tops[0].T_world_tcp[:3, 3], [0.5, 0.1, 0.10], atol=1e-9)
+    for g in tops:  # straight down; over the centre, or slid along the closing axis
         np.testing.assert_allclose(g.T_world_tcp[:3, 2], [0, 0, -1], atol=1e-9)
-        np.testing.assert_allclose(g.T_world_tcp[:3, 3], [0.5, 0.1, 0.10], atol=1e-9)
+        offset = g.T_world_tcp[:3, 3] - [0.5, 0.1, 0.10]
+        assert np.linalg.norm(np.cross(offset, g.T_world_tcp[:3, 1])) < 1e-9
+        assert np.linalg.norm(offset) <= 0.01 + 1e-9
     # The side grasps keep the estimate's tilt: they are posed by it, not levelled.
     sides = [g for g in candidate_grasps(can, [], HOME) if g.source == "side"]
     assert sides and max(abs(g.T_world_tcp[2, 1]) for g in sides) > 0.1
@@ -171,3 +174,20 @@ def test_top_down_grasps_sink_to_the_seen_top_of_an_estimate_too_tall():
                          points)
     tops = [g for g in candidate_grasps(close, [], HOME) if g.source == "top"]
     assert tops and all(abs(g.T_world_tcp[2, 3] - (0.09 - 0.02)) < 1e-9 for g in tops)
+
+
+def test_a_finger_landing_on_the_target_slides_the_grasp_along_its_closing_axis():
+    can = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    size = np.array([0.054, 0.12, 0.054])
+    # A knob at +y, 5-10 mm into where a finger closing along y lands when centred.
+    rng = np.random.default_rng(1)
+    knob = rng.uniform([0.495, 0.046, 0.06], [0.505, 0.052, 0.11], (200, 3))
+    belief = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size,
+                          np.concatenate([can, knob]))
+    along_y = [g for g in candidate_grasps(belief, [], HOME)
+               if g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99]
+    assert along_y, "the grasp closing along y should slide clear of the knob, not vanish"
+    for g in along_y:
+        slide = g.T_world_tcp[1, 3]
+        assert -0.0101 < slide < -0.004  # away from the knob, by 5 or 10 mm
+        assert g.opening / 2 - abs(slide) > 0.027  # the can still between the fingers

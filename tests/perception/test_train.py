@@ -14,7 +14,8 @@ import torch
 
 from perception.checkpoint import BadCheckpoint, load_checkpoint
 from perception.data import BadShard, GenConfig, generate, load_shard, load_split, lying_mask
-from perception.train import ShardPool, TrainConfig, make_batch, train
+from perception.train import (ShardPool, TrainConfig, make_batch, train,
+                              training_target_rotation)
 
 
 @pytest.fixture(scope="module")
@@ -150,3 +151,26 @@ def test_sigterm_stops_a_background_run_with_a_checkpoint(tiny_data, tmp_path):
     _, meta = load_checkpoint(run / "last")
     assert 2 <= state["step"] < 100000 and meta["info"]["step"] == state["step"]
     assert meta["info"]["saved_because"] == "interrupted"
+
+
+def test_symmetric_targets_forgive_only_the_turn_about_y():
+    from scipy.spatial.transform import Rotation
+
+    R = torch.tensor(Rotation.random(4, random_state=0).as_matrix(), dtype=torch.float32)
+    turn = torch.tensor(Rotation.from_euler("y", 37, degrees=True).as_matrix(),
+                        dtype=torch.float32)
+    tilt = torch.tensor(Rotation.from_euler("x", 10, degrees=True).as_matrix(),
+                        dtype=torch.float32)
+    batch = {"R": R, "symmetric": torch.tensor([True, True, False, False]),
+             "category": torch.tensor([0, 1, 2, 5]),  # bottle, bowl, camera, mug
+             "handle_visible": torch.tensor([False, False, False, False])}
+    pred = R @ turn
+    pred[1] = tilt @ pred[1]
+    target = training_target_rotation(batch, pred)
+    torch.testing.assert_close(target[0], pred[0], atol=1e-5, rtol=0)  # turned: no error
+    # Tilted as well: what is left is exactly the tilt of the y axis.
+    angle = torch.arccos(((target[1].T @ pred[1]).trace() - 1) / 2)
+    y_tilt = torch.arccos(pred[1][:, 1] @ R[1][:, 1])
+    assert float(y_tilt) > np.deg2rad(3) and abs(float(angle - y_tilt)) < 1e-3
+    torch.testing.assert_close(target[2], R[2])  # a camera has no symmetry
+    torch.testing.assert_close(target[3], pred[3], atol=1e-5, rtol=0)  # handle hidden
