@@ -14,8 +14,7 @@ import torch
 
 from perception.checkpoint import BadCheckpoint, load_checkpoint
 from perception.data import BadShard, GenConfig, generate, load_shard, load_split, lying_mask
-from perception.train import (ShardPool, TrainConfig, make_batch, train,
-                              training_target_rotation)
+from perception.train import ShardPool, TrainConfig, make_batch, train, training_target_rotation
 
 
 @pytest.fixture(scope="module")
