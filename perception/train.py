@@ -268,8 +268,9 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
             index = pool.sample(config.batch_size, rng, config.lying_weight)
             batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config, generator)
             output = model(batch["points"], batch["rgb"], batch["pixel_index"])
-            terms = inkl_losses(output, training_target_rotation(batch, output.R), batch["t"], batch["size"],
-                                loss_config, mc.n_fps)
+            target_R = training_target_rotation(batch, output.R)
+            terms = inkl_losses(output, target_R, batch["t"], batch["size"], loss_config,
+                                mc.n_fps)
             optimizer.zero_grad(set_to_none=True)
             terms["total"].backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
