@@ -5,7 +5,9 @@ the box centre, metric. TCP frame (DESIGN.md): origin between the fingertip
 pads, +z the approach direction, +y the closing direction. Grasps come from
 the GRASP-NOTES.md measurements (what held each category 5/5):
 
-- bottle: side grasp across the body (~30% up); top-down on the neck;
+- bottle: top-down on the neck, preferred (scene seeds 0-19, side grasp first:
+  learned estimate 15/20, ground truth 19/20, the misses never lifted the
+  bottle; neck first: 19/20 and 20/20); side grasp across the body (~30% up);
 - can: top-down across the body; side grasp;
 - bowl: rim pinch, tilted to close along the wall normal (wall slope ~28 deg);
 - mug: rim pinch away from the handle; the handle, top-down; the body when
@@ -122,7 +124,7 @@ def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None 
     top, bottom = sy / 2, -sy / 2
     if category == "bottle":
         return (side_grasps(bottom + 0.3 * sy, sx, 1.0)
-                + top_grasps(top - 0.015, 0.35 * sx, 0.6, name="neck"))
+                + top_grasps(top - 0.015, 0.35 * sx, 1.1, name="neck"))
     if category == "can":
         return (top_grasps(top - min(0.02, 0.25 * sy), sx, 1.0)
                 + side_grasps(0.0, sx, 0.8))
