@@ -253,8 +253,8 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
             if fit is None:
                 continue
             width, opening = fit
-            if abs(shift) > (opening - width) / 2 - 0.005:
-                continue  # the feature would no longer sit between the open fingers
+            if abs(shift) > (opening - width) / 2 - 0.003:
+                continue  # the feature would no longer sit between the open fingers (3 mm)
             if not _clear(shifted, opening, target, others, config):
                 continue
             score = (g.prior + 0.3 * float(-pose[2, 2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi

@@ -117,7 +117,7 @@ def test_open_fingers_must_land_beside_the_target_not_on_it():
                             [], HOME)
     # A knob sticking out of the can at +y, where a finger closing along y would come down.
     rng = np.random.default_rng(1)
-    knob = rng.uniform([0.49, 0.040, 0.06], [0.51, 0.052, 0.11], (200, 3))
+    knob = rng.uniform([0.49, 0.036, 0.06], [0.51, 0.060, 0.11], (400, 3))  # too big to slide by
     blocked = candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size,
                                             np.concatenate([can, knob])), [], HOME)
     closing_along_y = [g for g in free if g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99]
