@@ -16,8 +16,8 @@ from sim.world import World
 
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
-# Of 12 with the shipped checkpoint; measured 9/12 (two lying bottles and a lying can missed).
-LEARNED_FLOOR = 7  # two below: estimates differ a little across CPUs, and physics with them
+# Of 12 with the shipped checkpoint; measured 11/12 (seed 3's lying bottle: no grasp found).
+LEARNED_FLOOR = 9  # two below: estimates differ a little across CPUs, and physics with them
 
 
 def _run(seed: int, categories, estimator_for):
