@@ -23,16 +23,17 @@ T_world_obj, then kept only if
    down beside the feature, not on a lens, a grip or a handle);
 4. IK reaches the pre-grasp and the grasp (mink, kinematics only).
 
-A grasp whose open finger would land on the target is slid along its closing
-axis (5 or 10 mm, while the feature stays between the fingers) before it is
-given up. Top-down grasps of an object standing up are levelled and sink to
-the seen top (`_levelled`, `_down_to_seen_top`).
+A grasp that fails 1 or 3 (an open finger on the target, or seen points off
+centre needing more than the opening) is slid along its closing axis by 5 or
+10 mm, while the feature stays 3 mm inside the fingers, before it is given
+up. Top-down grasps of an object standing up are levelled and sink to the
+seen top (`_levelled`, `_down_to_seen_top`).
 
 Score = prior of the canonical grasp + 0.3 x verticality of the approach
-- 0.2 x (wrist turn from the home posture / pi) - 5 x slide (m). Each grasp is also tried with
-the closing axis flipped by 180 deg (the same grasp for a parallel gripper);
-the flip that turns the wrist less is kept, which avoided an IK local minimum
-at a joint limit in the measurements.
+- 0.2 x (wrist turn from the home posture / pi) - 5 x slide (m). Each grasp
+is also tried with the closing axis flipped by 180 deg (the same grasp for a
+parallel gripper); the flip that turns the wrist less is kept, which avoided
+an IK local minimum at a joint limit in the measurements.
 
 Clutter rule: pick the object nearest to the robot base first, so the arm
 never reaches over an object that is still to be picked.
@@ -59,8 +60,8 @@ TOP_DOWN_COS = 0.9
 """Canonical grasps approaching down the object's y axis, on an estimate whose y axis is
 this close to the table normal, are top-down grasps (levelled, lowered to the seen top)."""
 CLOSING_SHIFTS_M = (0.0, -0.005, 0.005, -0.01, 0.01)
-"""Slides along the closing axis tried, in order, when an open finger would land on the
-target (an estimate a centimetre off puts a finger on a camera's lens or a bottle's side)."""
+"""Slides along the closing axis tried, in order, until a grasp fits and is clear (an
+estimate a centimetre off puts a finger on a camera's lens, or a can's axis off centre)."""
 SINK_MIN_M = 0.015
 """A top-down grasp is lowered only where the seen top is this far below the estimated."""
 
@@ -195,7 +196,7 @@ def _down_to_seen_top(pose: np.ndarray, target: ObjectBelief) -> np.ndarray:
 
     The canonical grasp aims some depth below the estimated top; an estimate too
     tall (or an object on its side read as standing) would close the fingers
-    above the object. The estimate only ever sinks, never rises, and only when the
+    above the object. The grasp only ever sinks, never rises, and only when the
     seen top is `SINK_MIN_M` or more below the box's (a camera's top beside its
     prism hump is a centimetre below the box top, by design of its grasp).
     """
