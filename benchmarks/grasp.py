@@ -66,6 +66,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--estimators", default="inkl-pose,oracle,geometric")
     parser.add_argument("--seeds", type=int, default=10, help="single-object seeds per category")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="single-object scene seeds start here (e.g. 20: seeds no tuning saw)")
     parser.add_argument("--clutter-scenes", type=int, default=10)
     parser.add_argument("--categories", default=",".join(CATEGORIES))
     args = parser.parse_args()
@@ -76,7 +78,7 @@ def main() -> None:
         per_cat, reasons, walls = defaultdict(list), defaultdict(int), []
         sim_s = wall_s = 0.0
         for cat in cats:
-            for seed in range(args.seeds):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
                 results, s, w = run_scene(seed, 1, (cat,), name, cache)
                 sim_s, wall_s = sim_s + s, wall_s + w
                 for r in results:
