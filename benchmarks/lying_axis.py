@@ -19,7 +19,7 @@ from perception.checkpoint import load_checkpoint
 from perception.data import load_split, lying_mask
 from perception.estimator import SHIPPED_CHECKPOINT
 from perception.train import make_batch
-from scenes.instance import category_id
+from scenes.instance import LYING_CATEGORIES, category_id
 
 
 def axis_errors_deg(model, arrays: dict, index: np.ndarray) -> np.ndarray:
@@ -42,7 +42,7 @@ def main() -> None:
     model.eval()
     arrays = load_split(args.data)
     lying = lying_mask(arrays)
-    may_lie = np.isin(arrays["category"], [category_id("bottle"), category_id("can")])
+    may_lie = np.isin(arrays["category"], [category_id(c) for c in LYING_CATEGORIES])
     print(f"checkpoint {args.checkpoint}, samples of {args.data}\n")
     print("| bottles and cans | samples | median up-axis error (deg) | within 10 deg |")
     print("|---|---|---|---|")

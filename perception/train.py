@@ -101,14 +101,17 @@ class ShardPool:
         parts = ([self.arrays] if self.arrays else []) + new
         self.arrays = {k: np.concatenate([p[k] for p in parts]) for k in new[0]}
         self.lying = lying_mask(self.arrays)
+        self._cumulative = {}  # lying weight -> cumulative sampling weights
         return sum(len(s["points"]) for s in new)
 
     def sample(self, n: int, rng: np.random.Generator, lying_weight: float = 1.0) -> np.ndarray:
         """(n,) sample indices, drawn with replacement; lying bottles and cans weighted."""
         if lying_weight == 1.0:
             return rng.integers(0, len(self), n)
-        weights = np.where(self.lying, lying_weight, 1.0)
-        return rng.choice(len(self), n, p=weights / weights.sum())
+        if lying_weight not in self._cumulative:  # once per pool, not per step
+            self._cumulative[lying_weight] = np.cumsum(np.where(self.lying, lying_weight, 1.0))
+        cumulative = self._cumulative[lying_weight]
+        return np.searchsorted(cumulative, rng.random(n) * cumulative[-1], side="right")
 
     def __len__(self) -> int:
         return len(self.arrays["points"])
@@ -150,24 +153,21 @@ def augment(batch: dict, config: TrainConfig, generator: torch.Generator) -> dic
     return out
 
 
-def training_target_rotation(batch: dict, R_pred: torch.Tensor | None = None) -> torch.Tensor:
-    """R with y-symmetric objects (and handle-hidden mugs) canonicalised about y.
+def training_target_rotation(batch: dict, R_pred: torch.Tensor) -> torch.Tensor:
+    """R with y-symmetric objects (and handle-hidden mugs) turned about y to the
+    representative nearest ``R_pred`` (B, 3, 3), so the loss sees only the error
+    that the symmetry does not forgive.
 
-    With ``R_pred`` (B, 3, 3), the representative is the one nearest to the
-    prediction, so the loss sees only the error that the symmetry does not
-    forgive. Without it, the fixed NOCS/SPD choice R[0,2] == R[2,0]: that choice
-    is made for a y-up camera; in this OpenCV (y-down) frame an upright object's
-    y axis lies near where it is undefined (its defining norm is 0.08-0.46 for
-    upright bottles and cans), so the targets' x and z flipped from frame to frame.
+    Not the NOCS/SPD fixed choice R[0,2] == R[2,0]: that choice is made for a
+    y-up camera; in this OpenCV (y-down) frame an upright object's y axis lies
+    near where it is undefined (its defining norm is 0.08-0.46 for upright
+    bottles and cans), so the targets' x and z flipped from frame to frame.
     """
     sym = batch["symmetric"] | ((batch["category"] == MUG) & ~batch["handle_visible"])
     R = batch["R"].clone()
     if sym.any():
-        if R_pred is None:
-            R[sym] = canonical_symmetric_rotation(R[sym])
-        else:
-            P = R_pred[sym].detach()
-            R[sym] = P @ canonical_symmetric_rotation(P.transpose(1, 2) @ R[sym])
+        P = R_pred[sym].detach()
+        R[sym] = P @ canonical_symmetric_rotation(P.transpose(1, 2) @ R[sym])
     return R
 
 
