@@ -16,7 +16,7 @@ from sim.world import World
 
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
-# Of 12 with the shipped checkpoint; measured 11/12 (seed 3's lying bottle: no grasp found).
+# Of 12 with the shipped checkpoint (step 14,000); measured 11/12 (a can: no grasp found).
 LEARNED_FLOOR = 9  # two below: estimates differ a little across CPUs, and physics with them
 
 
