@@ -10,10 +10,14 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-import trimesh
+
+if TYPE_CHECKING:
+    # Imported where meshes are built: the perception API needs only the category
+    # names from here, and importing trimesh costs it 0.5 s of its 2 s load budget.
+    import trimesh
 
 CATEGORIES = ("bottle", "bowl", "camera", "can", "laptop", "mug")
 """The six NOCS categories, in NOCS order: the index is the category id."""
@@ -98,6 +102,8 @@ class ObjectInstance:
 
     def mesh(self) -> trimesh.Trimesh:
         """All visual parts as one mesh (canonical frame)."""
+        import trimesh
+
         return trimesh.util.concatenate([p.mesh for p in self.parts])
 
     def part(self, name: str) -> Part:
