@@ -13,7 +13,8 @@
   apart) in place of L_surf + L_sep.
 
 The ground-truth rotation of y-symmetric objects (and of mugs whose handle is
-hidden) must already be canonicalised about y (`canonical_symmetric_rotation`).
+hidden) must already be turned about y to the representative nearest the
+prediction (`perception.train.training_target_rotation`).
 """
 
 from __future__ import annotations
@@ -76,7 +77,8 @@ def inkl_losses(out: PoseOutput, R: torch.Tensor, t: torch.Tensor, size: torch.T
 
     Args:
         out: network outputs.
-        R: (B, 3, 3) ground-truth rotations, symmetric ones canonicalised.
+        R: (B, 3, 3) ground-truth rotations, symmetric ones turned about y to the
+            representative nearest the prediction.
         t: (B, 3) ground-truth translations, camera frame.
         size: (B, 3) ground-truth sizes (m).
     """
