@@ -175,14 +175,20 @@ class Train:
 
 
 def load_estimator(name: str, checkpoint: Path | None):
-    """The pose estimator called ``name``: the learned one (from ``checkpoint``) or geometric."""
+    """The pose estimator called ``name``: "inkl-pose" (the network from ``checkpoint`` with
+    the table refinement), "inkl-pose-network" (the network alone) or "geometric"."""
     if name == "geometric":
         from perception.baseline import GeometricBaseline
 
         return GeometricBaseline()
     from perception.estimator import PoseEstimator
+    from perception.table_refine import TableRefineConfig
 
-    return PoseEstimator.from_checkpoint(checkpoint)
+    if name not in ("inkl-pose", "inkl-pose-network"):
+        raise CommandError(f"unknown estimator {name!r}: use inkl-pose, inkl-pose-network"
+                           " or geometric")
+    return PoseEstimator.from_checkpoint(
+        checkpoint, table=TableRefineConfig(enabled=name == "inkl-pose"))
 
 
 @dataclass
@@ -193,8 +199,9 @@ class Estimate:
     """Frame folder written by `inkl-grasp render`."""
     out: Path
     """Output JSON file."""
-    estimator: Literal["inkl-pose", "geometric"] = "inkl-pose"
-    """Learned INKL-Pose or the geometric baseline."""
+    estimator: Literal["inkl-pose", "inkl-pose-network", "geometric"] = "inkl-pose"
+    """Learned INKL-Pose (with the table refinement), the network alone, or the geometric
+    baseline."""
     checkpoint: Path | None = None
     """Checkpoint folder (default: the shipped one)."""
 
@@ -225,7 +232,8 @@ class Estimate:
               f" -> {self.out}")
         for o, e in zip(objects, estimates, strict=True):
             t_err = np.linalg.norm(np.asarray(o["t_cam"]) - e.t) * 100 if e.valid else np.nan
-            print(f"  {o['id']}: {o['category']:7s} {'ok' if e.valid else e.reason}"
+            refined = f" ({e.refinement})" if getattr(e, "refinement", "") else ""
+            print(f"  {o['id']}: {o['category']:7s} {'ok' if e.valid else e.reason}{refined}"
                   f"  |t - t_gt| = {t_err:.1f} cm")
 
 
@@ -266,9 +274,10 @@ class Pick(SceneArgs):
 
     out: Path = Path("out/pick")
     """Output folder."""
-    estimator: Literal["inkl-pose", "oracle", "geometric"] = "inkl-pose"
-    """Where the poses come from: the learned estimator (default), the simulator's ground
-    truth (oracle, labelled as such), or the geometric baseline."""
+    estimator: Literal["inkl-pose", "inkl-pose-network", "oracle", "geometric"] = "inkl-pose"
+    """Where the poses come from: the learned estimator with the table refinement
+    (default), the network alone, the simulator's ground truth (oracle, labelled as such),
+    or the geometric baseline."""
     checkpoint: Path | None = None
     """Checkpoint folder for inkl-pose (default: the shipped one)."""
     video: bool = True

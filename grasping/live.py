@@ -30,7 +30,7 @@ from sim.preview import colourise_depth, colourise_instances
 from sim.viewer import GT_COLOR, PRED_COLOR, SceneView, nocs_error_colours
 from sim.world import World
 
-ESTIMATORS = ("inkl-pose", "oracle", "geometric")
+ESTIMATORS = ("inkl-pose", "inkl-pose-network", "oracle", "geometric")
 
 
 @dataclass(frozen=True)

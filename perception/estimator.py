@@ -7,8 +7,10 @@ Per detection: mask -> valid depth points (sampled to the model's N, fewer
 handled by repetition), RGB crop; all valid objects of a frame run in one
 batch; outputs are in the camera frame of K. An object that cannot be
 estimated (empty mask, too few valid depths, NaN depth) gets an estimate
-marked invalid with its reason; it never fails the batch. The estimate never
-reads ground truth.
+marked invalid with its reason; it never fails the batch. The network's
+estimates are then refined against the table plane
+(`perception.table_refine`; ``TableRefineConfig(enabled=False)`` gives the
+network alone). The estimate never reads ground truth.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import torch
 
 from perception.checkpoint import load_checkpoint
 from perception.preprocess import InvalidObject, check_frame, prepare_object
+from perception.table import NoTablePlane, frame_table_plane
+from perception.table_refine import TableRefineConfig, refine_on_table
 from scenes.instance import check_category
 
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "cpu"
@@ -56,11 +60,13 @@ class PoseEstimate:
     valid: bool = True
     reason: str = ""
     """Why the estimate is invalid (empty when valid)."""
+    refinement: str = ""
+    """What the table refinement changed: "upright", "upright+footprint", "lying" or ""."""
 
     def to_json(self) -> dict:
         return {"category": self.category, "R": self.R.tolist(), "t": self.t.tolist(),
                 "size": self.size.tolist(), "score": self.score, "valid": self.valid,
-                "reason": self.reason}
+                "reason": self.reason, "refinement": self.refinement}
 
 
 def invalid_estimate(category: str, score: float, reason: str) -> PoseEstimate:
@@ -74,8 +80,9 @@ class PoseEstimator:
     name = "inkl-pose"
 
     def __init__(self, model, meta: dict, checkpoint: Path | None = None, seed: int = 0,
-                 threads: int | None = None):
+                 threads: int | None = None, table: TableRefineConfig = TableRefineConfig()):
         self.model = model.eval()
+        self.table = table
         self.meta = meta
         self.checkpoint = checkpoint
         conv = meta.get("conventions", {})
@@ -92,10 +99,26 @@ class PoseEstimator:
         model, meta = load_checkpoint(folder)
         return cls(model, meta, folder, **kwargs)
 
-    @torch.no_grad()
     def estimate(self, rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
                  detections: list[Detection]) -> list[PoseEstimate]:
         """One `PoseEstimate` per detection, in order (invalid ones carry their reason)."""
+        estimates = self.estimate_network(rgb, depth, K, detections)
+        return self.refine(estimates, depth, K, detections) if self.table.enabled else estimates
+
+    def refine(self, estimates: list[PoseEstimate], depth: np.ndarray, K: np.ndarray,
+               detections: list[Detection]) -> list[PoseEstimate]:
+        """``estimates`` refined against the frame's table plane (unchanged when none fits)."""
+        masks = [d.mask.astype(bool) for d in detections]
+        try:
+            plane = frame_table_plane(depth, K, masks, np.random.default_rng(self.seed))
+        except NoTablePlane:
+            return estimates
+        return refine_on_table(estimates, depth, K, masks, plane, self.table)
+
+    @torch.no_grad()
+    def estimate_network(self, rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
+                         detections: list[Detection]) -> list[PoseEstimate]:
+        """The network's estimates alone, before the table refinement."""
         check_frame(rgb, depth, K)
         rng = np.random.default_rng(self.seed)
         estimates: list[PoseEstimate | None] = [None] * len(detections)

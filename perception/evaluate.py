@@ -1,5 +1,10 @@
 """eval-pose: the NOCS metrics of an estimator, the geometric baseline and an oracle check,
-all on the same rendered test frames (held-out instances and scenes)."""
+all on the same rendered test frames (held-out instances and scenes).
+
+For the learned estimator with its table refinement on, the network's own
+estimates (before the refinement) are scored as well, from the same forward
+pass: the table shows what the network does and what the refinement adds.
+"""
 
 from __future__ import annotations
 
@@ -32,7 +37,10 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
     from perception.data import iter_frames
 
     baseline = GeometricBaseline()
-    results: dict[str, list[ObjectResult]] = {"model": [], "baseline": [], "oracle": []}
+    results: dict[str, list[ObjectResult]] = {"model": [], "network": [], "baseline": [],
+                                               "oracle": []}
+    table = getattr(estimator, "table", None)
+    split_network = table is not None and table.enabled
     invalid = 0
     start = time.perf_counter()
     for _, world, view in tqdm(iter_frames(split, range(frames)), total=frames, unit="frame",
@@ -48,9 +56,15 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
         for o in objects:
             T = T_cam_world @ world.T_world_obj(o)
             truths.append((T[:3, :3], T[:3, 3], o.instance.size))
-        for name, est in (("model", estimator), ("baseline", baseline)):
-            for o, e, gt in zip(objects, est.estimate(view.rgb, view.depth, view.K, dets),
-                                truths, strict=True):
+        if split_network:
+            network = estimator.estimate_network(view.rgb, view.depth, view.K, dets)
+            estimates = {"network": network,
+                         "model": estimator.refine(network, view.depth, view.K, dets)}
+        else:
+            estimates = {"model": estimator.estimate(view.rgb, view.depth, view.K, dets)}
+        estimates["baseline"] = baseline.estimate(view.rgb, view.depth, view.K, dets)
+        for name, frame_estimates in estimates.items():
+            for o, e, gt in zip(objects, frame_estimates, truths, strict=True):
                 if not e.valid:
                     invalid += name == "model"
                     # An invalid estimate is a miss at every threshold.
@@ -66,6 +80,7 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
     summary.update(estimator=getattr(estimator, "name", type(estimator).__name__),
                    split=split, frames=frames, invalid_estimates=invalid,
                    baseline=summarise(results["baseline"]),
+                   **({"network_only": summarise(results["network"])} if split_network else {}),
                    oracle={"note": ORACLE_NOTE, **summarise(results["oracle"])["mean"]},
                    seconds=time.perf_counter() - start)
     return summary
@@ -75,8 +90,12 @@ def report(summary: dict, checkpoint: str | Path | None) -> str:
     """Markdown: the estimator's table, the baseline's, and the oracle check."""
     oracle = ", ".join(f"{k} {v:.1f}" for k, v in summary["oracle"].items()
                        if k in ("iou75", "5deg2cm"))
+    network = summary.get("network_only")
+    refined = " + table refinement" if network else ""
     return "\n\n".join([
-        markdown_table(summary, f"{summary['estimator']} ({checkpoint})"),
+        markdown_table(summary, f"{summary['estimator']}{refined} ({checkpoint})"),
+        *([markdown_table(network, "the network alone (same forward pass, before the table"
+                                   " refinement)")] if network else []),
         markdown_table(summary["baseline"], "geometric baseline (same frames)"),
         f"Oracle check ({ORACLE_NOTE}): {oracle}.",
     ]) + "\n"

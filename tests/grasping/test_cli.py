@@ -64,10 +64,16 @@ def test_estimate_writes_the_design_json_with_the_shipped_checkpoint(tmp_path):
     scene = json.loads((frame / "scene.json").read_text())
     assert [e["object_id"] for e in record["estimates"]] == [o["id"] for o in scene["objects"]]
     for e in record["estimates"]:
-        assert {"category", "R", "t", "size", "score", "valid", "reason"} <= set(e)
+        assert {"category", "R", "t", "size", "score", "valid", "reason", "refinement"} <= set(e)
         if e["valid"]:
             R = np.array(e["R"])
             np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-5)
+    # Objects standing on the table get the table refinement; the network alone gets none.
+    assert any(e["refinement"].startswith("upright") for e in record["estimates"])
+    network = tmp_path / "network.json"
+    assert main(["estimate", "--frame", str(frame), "--out", str(network), "--estimator",
+                 "inkl-pose-network"]) == 0
+    assert all(e["refinement"] == "" for e in json.loads(network.read_text())["estimates"])
 
 
 def test_pick_with_the_learned_estimator_writes_a_report(tmp_path):

@@ -5,6 +5,7 @@ from perception.checkpoint import save_checkpoint
 from perception.estimator import Detection, PoseEstimator
 from perception.model import INKLPose
 from perception.preprocess import MIN_POINTS
+from perception.table_refine import TableRefineConfig
 
 
 @pytest.fixture
@@ -61,3 +62,29 @@ def test_wrong_dtypes_and_shapes_are_named(estimator):
         estimator.estimate(rgb, depth, K[:2], [])
     out = estimator.estimate(rgb, depth, K, [Detection(np.ones((10, 10), bool), "mug")])
     assert not out[0].valid and "mask shape" in out[0].reason
+
+
+def test_estimate_is_the_network_then_the_table_refinement(estimator):
+    rgb, depth, K = _frame()
+    dets = [Detection(_box(60, 80, 10, 30, 10, 30), "camera"),
+            Detection(_box(60, 80, 35, 50, 40, 60), "can")]
+    network = estimator.estimate_network(rgb, depth, K, dets)
+    assert all(e.refinement == "" for e in network)
+    for got, want in zip(estimator.estimate(rgb, depth, K, dets),
+                         estimator.refine(network, depth, K, dets), strict=True):
+        np.testing.assert_allclose(got.R, want.R, atol=1e-6)
+        np.testing.assert_allclose(got.t, want.t, atol=1e-6)
+        assert got.refinement == want.refinement
+    estimator.table = TableRefineConfig(enabled=False)
+    for got, want in zip(estimator.estimate(rgb, depth, K, dets), network, strict=True):
+        np.testing.assert_allclose(got.R, want.R, atol=1e-6)
+        assert got.refinement == ""
+
+
+def test_no_table_in_view_leaves_the_network_estimates(estimator):
+    rgb, depth, K = _frame()
+    everything = Detection(np.ones(depth.shape, bool), "bowl")  # no background to fit
+    network = estimator.estimate_network(rgb, depth, K, [everything])
+    (out,) = estimator.estimate(rgb, depth, K, [everything])
+    assert out.valid and out.refinement == ""
+    np.testing.assert_allclose(out.t, network[0].t, atol=1e-6)

@@ -1,0 +1,119 @@
+"""Table refinement: the network's pose, made to rest on the table it was seen on.
+
+The network estimates each object alone, from its own points. It does not
+know what the scene makes plain: every object stands or lies on the table,
+whose plane the depth around the objects gives to a millimetre. Given that
+plane (`perception.table`), each estimate is corrected in up to three steps:
+
+1. Upright (the estimated up axis within ``upright_deg`` of the table
+   normal): the up axis is turned onto the normal, the smallest rotation
+   that does it, and the centre moved along the normal to half the object's
+   observed height, which becomes the height of its box.
+2. Box-shaped categories (camera, laptop) upright: where a side of the
+   points' footprint rectangle on the table lies within ``yaw_deg`` of the
+   estimated canonical x, the yaw, the in-plane centre and the x and z
+   extents are taken from the rectangle. The network chooses which side
+   (the lens side, the hinge); the rectangle only sharpens the choice.
+3. Lying (bottle, can with the up axis within ``lying_deg`` of the plane):
+   the symmetry axis is laid flat and the centre put one radius above the
+   table.
+
+An estimate outside these cases is left as the network gave it, and so is
+every estimate of a frame whose table plane cannot be fitted. It assumes
+objects rest on the table, as the scenes build them; an object stacked on
+another would get the wrong height (turn the refinement off for such
+scenes). The refinement reads only the depth and the masks, never ground
+truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from perception.preprocess import masked_points
+from perception.table import Footprint, TablePlane, footprint
+
+LYING_CATEGORIES = ("bottle", "can")
+"""Categories that lie on their side in the scenes (their symmetry axis flat on the table)."""
+
+
+@dataclass(frozen=True)
+class TableRefineConfig:
+    """When and how the table refinement corrects an estimate."""
+
+    enabled: bool = True
+    """Refine the network's estimates against the table plane (off: the network alone)."""
+    upright_deg: float = 25.0
+    """Estimated up axis within this of the table normal: the object stands upright."""
+    lying_deg: float = 25.0
+    """Bottle or can up axis within this of the table plane: it lies on its side."""
+    yaw_deg: float = 25.0
+    """Footprint side within this of the estimated x: take the yaw from the footprint."""
+    box_categories: tuple[str, ...] = ("camera", "laptop")
+    """Categories whose canonical box is the footprint rectangle of their points."""
+
+
+def turn_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3, 3) smallest rotation that turns unit vector ``a`` onto unit vector ``b``."""
+    axis = np.cross(a, b)
+    norm = float(np.linalg.norm(axis))
+    if norm < 1e-9:
+        return np.eye(3)  # parallel; the upright test rules out antiparallel
+    angle = np.arctan2(norm, float(a @ b))
+    return Rotation.from_rotvec(axis / norm * angle).as_matrix()
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
+
+
+def _snap_to_footprint(R: np.ndarray, box: Footprint, n: np.ndarray, yaw_deg: float):
+    """The rectangle side nearest the estimated x, or None when none is within ``yaw_deg``.
+
+    Returns (R turned about n onto that side, the x and z extents).
+    """
+    x = R[:, 0]
+    candidates = [(sign * box.axes[i], i) for i in (0, 1) for sign in (1.0, -1.0)]
+    side, i = min(candidates, key=lambda c: _angle_deg(x, c[0]))
+    if _angle_deg(x, side) > yaw_deg:
+        return None
+    return turn_onto(x, side) @ R, (box.extents[i], box.extents[1 - i])
+
+
+def refine_estimate(estimate, points: np.ndarray, plane: TablePlane,
+                    config: TableRefineConfig):
+    """One estimate refined against the table; ``points`` (N, 3) are its masked depth points."""
+    if not estimate.valid:
+        return estimate
+    n = plane.normal
+    R, t, size = estimate.R, estimate.t, estimate.size.copy()
+    tilt = _angle_deg(R[:, 1], n)
+    if estimate.category in LYING_CATEGORIES and abs(90.0 - tilt) < config.lying_deg:
+        y = R[:, 1] - (R[:, 1] @ n) * n
+        R = turn_onto(R[:, 1], y / np.linalg.norm(y)) @ R
+        t = t + (size[0] / 2 - plane.height(t)) * n
+        return replace(estimate, R=R, t=t, refinement="lying")
+    if tilt > config.upright_deg:
+        return estimate
+    R = turn_onto(R[:, 1], n) @ R
+    box = footprint(points, plane)
+    size[1] = box.top
+    t = t + (box.top / 2 - plane.height(t)) * n
+    refinement = "upright"
+    if estimate.category in config.box_categories:
+        snapped = _snap_to_footprint(R, box, n, config.yaw_deg)
+        if snapped is not None:
+            R, (size[0], size[2]) = snapped
+            t = box.centre + box.top / 2 * n
+            refinement = "upright+footprint"
+    return replace(estimate, R=R, t=t, size=size, refinement=refinement)
+
+
+def refine_on_table(estimates: list, depth: np.ndarray, K: np.ndarray, masks: list[np.ndarray],
+                    plane: TablePlane, config: TableRefineConfig) -> list:
+    """Every estimate of a frame refined against its table ``plane`` (masks in the same order)."""
+    return [refine_estimate(e, masked_points(depth, K, m & np.isfinite(depth)), plane, config)
+            if e.valid else e for e, m in zip(estimates, masks, strict=True)]

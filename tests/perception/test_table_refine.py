@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from perception.estimator import PoseEstimate, invalid_estimate
+from perception.metrics import rotation_error_deg
+from perception.table_refine import TableRefineConfig, refine_estimate
+from tests.perception.table_scene import (
+    TABLE,
+    UP,
+    box_surface_points,
+    in_plane_basis,
+    resting_box,
+    table_centre,
+)
+
+CONFIG = TableRefineConfig()
+
+
+def turn(axis, deg):
+    return Rotation.from_rotvec(np.asarray(axis) / np.linalg.norm(axis)
+                                * np.radians(deg)).as_matrix()
+
+
+def camera_scene(rng):
+    size = np.array([0.13, 0.08, 0.07])
+    R, t = resting_box(25, size, table_centre())
+    return R, t, size, box_surface_points(R, t, size, rng)
+
+
+def test_an_upright_box_snaps_to_the_table_and_its_footprint():
+    R, t, size, points = camera_scene(np.random.default_rng(0))
+    # The network's kind of error: tilted 6 deg, yawed 9 deg, 2.5 cm off, boxes 10 % large.
+    R_net = turn(UP, 9) @ turn(R[:, 0], 6) @ R
+    net = PoseEstimate("camera", R_net, t + [0.01, -0.015, 0.017], size * 1.1, 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    assert out.refinement == "upright+footprint"
+    assert rotation_error_deg(out.R, R, symmetric=False) < 0.5
+    assert np.linalg.norm(out.t - t) < 0.003
+    np.testing.assert_allclose(out.size, size, atol=0.003)
+    assert net.R is R_net and np.allclose(net.size, size * 1.1)  # the input is not changed
+
+
+def test_the_network_keeps_the_side_the_footprint_cannot_tell():
+    R, t, size, points = camera_scene(np.random.default_rng(1))
+    flipped = turn(UP, 180 + 8) @ R  # lens the other way: the rectangle looks the same
+    out = refine_estimate(PoseEstimate("camera", flipped, t, size, 1.0), points, TABLE, CONFIG)
+    assert rotation_error_deg(out.R, turn(UP, 180) @ R, symmetric=False) < 0.5
+
+
+def test_yaw_beyond_the_gate_and_other_categories_keep_the_network_yaw():
+    R, t, size, points = camera_scene(np.random.default_rng(2))
+    far = turn(UP, 40) @ R  # 40 deg from every side of the rectangle (sides are 90 apart)
+    out = refine_estimate(PoseEstimate("camera", far, t, size, 1.0), points, TABLE, CONFIG)
+    assert out.refinement == "upright"
+    assert rotation_error_deg(out.R, far, symmetric=False) < 1e-3
+    mug = refine_estimate(PoseEstimate("mug", turn(UP, 9) @ R, t, size, 1.0), points, TABLE,
+                          CONFIG)
+    assert mug.refinement == "upright"
+    assert rotation_error_deg(mug.R, turn(UP, 9) @ R, symmetric=False) < 1e-3
+
+
+def test_a_strongly_tilted_estimate_is_left_alone():
+    R, t, size, points = camera_scene(np.random.default_rng(3))
+    tilted = turn(R[:, 0], 40) @ R
+    net = PoseEstimate("camera", tilted, t, size, 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    assert out.refinement == "" and out.R is tilted and out.t is net.t
+
+
+def test_a_lying_can_is_laid_flat_one_radius_above_the_table():
+    size = np.array([0.07, 0.12, 0.07])
+    u, w = in_plane_basis(UP)
+    R = np.stack([UP, u, np.cross(UP, u)], axis=1)  # symmetry axis (y) along the table
+    t = table_centre() + 0.035 * UP
+    R_net = turn(np.cross(R[:, 1], UP), 12) @ R  # axis tipped 12 deg out of the table
+    out = refine_estimate(PoseEstimate("can", R_net, t + 0.02 * UP + 0.01 * u, size, 1.0),
+                          np.zeros((0, 3)), TABLE, CONFIG)
+    assert out.refinement == "lying"
+    assert rotation_error_deg(out.R, R, symmetric=True) < 0.5
+    assert TABLE.height(out.t) == pytest.approx(0.035, abs=1e-6)
+    # A lying mug is not a case the refinement knows: untouched.
+    mug = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), np.zeros((0, 3)), TABLE,
+                          CONFIG)
+    assert mug.refinement == "" and mug.R is R_net
+
+
+def test_invalid_estimates_pass_through():
+    bad = invalid_estimate("mug", 0.5, "empty mask")
+    assert refine_estimate(bad, np.zeros((0, 3)), TABLE, CONFIG) is bad
