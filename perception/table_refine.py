@@ -14,7 +14,13 @@ plane (`perception.table`), each estimate is corrected in up to three steps:
    estimated canonical x, the yaw, the in-plane centre and the x and z
    extents are taken from the rectangle. The network chooses which side
    (the lens side, the hinge); the rectangle only sharpens the choice.
-3. Lying (bottle, can with the up axis within ``lying_deg`` of the plane):
+3. Mugs upright: a circle of the estimated body radius is fitted to the
+   points on the table plane; points well outside it, between the base and
+   the rim, are the handle. Where the handle's direction lies within
+   ``handle_deg`` of the estimated canonical x (handle toward +x), the yaw
+   is taken from it and the centre from the circle. A hidden handle leaves
+   the network's yaw.
+4. Lying (bottle, can with the up axis within ``lying_deg`` of the plane):
    the symmetry axis is laid flat and the centre put one radius above the
    table.
 
@@ -35,9 +41,7 @@ from scipy.spatial.transform import Rotation
 
 from perception.preprocess import masked_points
 from perception.table import Footprint, TablePlane, footprint
-
-LYING_CATEGORIES = ("bottle", "can")
-"""Categories that lie on their side in the scenes (their symmetry axis flat on the table)."""
+from scenes.instance import LYING_CATEGORIES
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,14 @@ class TableRefineConfig:
     """Footprint side within this of the estimated x: take the yaw from the footprint."""
     box_categories: tuple[str, ...] = ("camera", "laptop")
     """Categories whose canonical box is the footprint rectangle of their points."""
+    handle_deg: float = 45.0
+    """Mug handle within this of the estimated x: take the yaw from the handle."""
+    handle_margin_m: float = 0.012
+    """Points this far outside the fitted mug body count as handle."""
+
+
+MIN_HANDLE_POINTS = 10
+"""Fewer handle points than this: the handle is taken as hidden."""
 
 
 def turn_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -83,6 +95,46 @@ def _snap_to_footprint(R: np.ndarray, box: Footprint, n: np.ndarray, yaw_deg: fl
     return turn_onto(x, side) @ R, (box.extents[i], box.extents[1 - i])
 
 
+def _fit_circle_centre(points: np.ndarray, centre: np.ndarray, radius: float,
+                       iterations: int = 8) -> np.ndarray | None:
+    """Centre (2,) of a circle of known ``radius`` through 2D ``points`` (N, 2), by Gauss-Newton
+    from ``centre``; points beyond 1.25 radii (the handle) are left out of each step."""
+    for _ in range(iterations):
+        offset = points - centre
+        dist = np.linalg.norm(offset, axis=1) + 1e-9
+        body = dist < 1.25 * radius
+        if body.sum() < MIN_HANDLE_POINTS:
+            return None
+        jacobian = -offset[body] / dist[body, None]
+        centre = centre - np.linalg.lstsq(jacobian, dist[body] - radius, rcond=None)[0]
+    return centre
+
+
+def _snap_to_handle(R, t, size, points, plane: TablePlane, config: TableRefineConfig):
+    """(R, t) of an upright mug turned to the handle seen in ``points``, or None."""
+    x, z = R[:, 0], R[:, 2]
+    planar = np.stack([(points - t) @ x, (points - t) @ z], axis=1)
+    radius = size[2] / 2  # the body's diameter is the box's z extent
+    body_axis = np.array([-(size[0] - size[2]) / 2, 0.0])  # the handle shifts the box to +x
+    centre = _fit_circle_centre(planar, body_axis, radius)
+    if centre is None:
+        return None
+    offset = planar - centre
+    height = plane.height(points)
+    top = np.percentile(height, 99)
+    handle = ((np.linalg.norm(offset, axis=1) > radius + config.handle_margin_m)
+              & (height > 0.15 * top) & (height < 0.9 * top))
+    if handle.sum() < MIN_HANDLE_POINTS:
+        return None
+    direction = offset[handle].mean(axis=0)
+    angle = np.arctan2(direction[1], direction[0])
+    if np.degrees(abs(angle)) > config.handle_deg:
+        return None
+    x_handle = np.cos(angle) * x + np.sin(angle) * z
+    body = t + centre[0] * x + centre[1] * z
+    return turn_onto(x, x_handle) @ R, body + (size[0] - size[2]) / 2 * x_handle
+
+
 def refine_estimate(estimate, points: np.ndarray, plane: TablePlane,
                     config: TableRefineConfig):
     """One estimate refined against the table; ``points`` (N, 3) are its masked depth points."""
@@ -109,6 +161,11 @@ def refine_estimate(estimate, points: np.ndarray, plane: TablePlane,
             R, (size[0], size[2]) = snapped
             t = box.centre + box.top / 2 * n
             refinement = "upright+footprint"
+    elif estimate.category == "mug":
+        snapped = _snap_to_handle(R, t, size, points, plane, config)
+        if snapped is not None:
+            R, t = snapped
+            refinement = "upright+handle"
     return replace(estimate, R=R, t=t, size=size, refinement=refinement)
 
 

@@ -54,10 +54,10 @@ def test_yaw_beyond_the_gate_and_other_categories_keep_the_network_yaw():
     out = refine_estimate(PoseEstimate("camera", far, t, size, 1.0), points, TABLE, CONFIG)
     assert out.refinement == "upright"
     assert rotation_error_deg(out.R, far, symmetric=False) < 1e-3
-    mug = refine_estimate(PoseEstimate("mug", turn(UP, 9) @ R, t, size, 1.0), points, TABLE,
-                          CONFIG)
-    assert mug.refinement == "upright"
-    assert rotation_error_deg(mug.R, turn(UP, 9) @ R, symmetric=False) < 1e-3
+    bowl = refine_estimate(PoseEstimate("bowl", turn(UP, 9) @ R, t, size, 1.0), points, TABLE,
+                           CONFIG)
+    assert bowl.refinement == "upright"
+    assert rotation_error_deg(bowl.R, turn(UP, 9) @ R, symmetric=False) < 1e-3
 
 
 def test_a_strongly_tilted_estimate_is_left_alone():
@@ -88,3 +88,37 @@ def test_a_lying_can_is_laid_flat_one_radius_above_the_table():
 def test_invalid_estimates_pass_through():
     bad = invalid_estimate("mug", 0.5, "empty mask")
     assert refine_estimate(bad, np.zeros((0, 3)), TABLE, CONFIG) is bad
+
+
+def mug_scene(rng, handle=True):
+    """An upright mug (body radius 4 cm, handle 2.5 cm beyond it toward +x) on the table."""
+    radius, height, reach = 0.04, 0.09, 0.025
+    size = np.array([2 * radius + reach, height, 2 * radius])
+    R, t = resting_box(-35, size, table_centre())
+    axis_x = -reach / 2  # the box centre sits between the body axis and the handle's end
+    theta = rng.uniform(0, 2 * np.pi, 2000)
+    body = np.stack([axis_x + radius * np.cos(theta), rng.uniform(-height / 2, height / 2, 2000),
+                     radius * np.sin(theta)], axis=1)
+    parts = [body]
+    if handle:
+        parts.append(np.stack([rng.uniform(axis_x + radius + 0.006, size[0] / 2, 300),
+                               rng.uniform(-0.03, 0.03, 300), rng.uniform(-0.006, 0.006, 300)],
+                              axis=1))
+    return R, t, size, np.concatenate(parts) @ R.T + t
+
+
+def test_an_upright_mug_turns_to_its_handle():
+    R, t, size, points = mug_scene(np.random.default_rng(4))
+    net = PoseEstimate("mug", turn(UP, 20) @ R, t + 0.01 * R[:, 2], size, 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    assert out.refinement == "upright+handle"
+    assert rotation_error_deg(out.R, R, symmetric=False) < 2
+    assert np.linalg.norm(out.t - t) < 0.003
+
+
+def test_a_hidden_handle_keeps_the_network_yaw():
+    R, t, size, points = mug_scene(np.random.default_rng(5), handle=False)
+    net_R = turn(UP, 20) @ R
+    out = refine_estimate(PoseEstimate("mug", net_R, t, size, 1.0), points, TABLE, CONFIG)
+    assert out.refinement == "upright"
+    assert rotation_error_deg(out.R, net_R, symmetric=False) < 1e-3
