@@ -67,7 +67,7 @@ def fit_table_plane(points: np.ndarray, rng: np.random.Generator, iterations: in
     n, d = normals[counts.argmax()], offsets[counts.argmax()]
     inliers = points[np.abs(points @ n + d) < threshold_m]
     centre = inliers.mean(axis=0)
-    n = np.linalg.svd(inliers - centre)[2][-1]
+    n = np.linalg.svd(inliers - centre, full_matrices=False)[2][-1]  # U of (N, N) is not needed
     d = -float(n @ centre)
     if d < 0:  # the camera (origin) on the positive side: n points at it
         n, d = -n, -d

@@ -86,3 +86,10 @@ def test_pick_with_the_learned_estimator_writes_a_report(tmp_path):
             "no_grasp_found", "ik_failed", "collision", "missed", "slipped", "dropped",
             "timeout")
         assert pick["estimate"] is not None and "valid" in pick["estimate"]
+
+
+def test_an_unknown_estimator_name_is_named():
+    from grasping.cli import CommandError, load_estimator
+
+    with pytest.raises(CommandError, match="unknown estimator 'posenet'"):
+        load_estimator("posenet", None)
