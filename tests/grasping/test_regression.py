@@ -16,8 +16,8 @@ from sim.world import World
 
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
-# Of 12 with the shipped checkpoint (step 14,000); measured 11/12 (a can: no grasp found).
-LEARNED_FLOOR = 9  # two below: estimates differ a little across CPUs, and physics with them
+# Of 12 with the shipped estimator (step 16,000 + table refinement); measured 12/12.
+LEARNED_FLOOR = 10  # two below: estimates differ a little across CPUs, and physics with them
 
 
 def _run(seed: int, categories, estimator_for):
