@@ -37,7 +37,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from perception.preprocess import masked_points
 from perception.table import Footprint, TablePlane, footprint
@@ -75,6 +74,9 @@ def turn_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if norm < 1e-9:
         return np.eye(3)  # parallel; the upright test rules out antiparallel
     angle = np.arctan2(norm, float(a @ b))
+    # Imported here: scipy.spatial costs 0.4 s, which loading a checkpoint need not pay.
+    from scipy.spatial.transform import Rotation
+
     return Rotation.from_rotvec(axis / norm * angle).as_matrix()
 
 
