@@ -2,7 +2,8 @@
 
 A viser server shows the world (through `sim.viewer.SceneView`) and a GUI:
 new scene (seed, objects, categories), perceive, pick one, pick all, pause /
-step / speed, the estimator (learned, oracle, geometric), and a status panel
+step / speed, the estimator (learned with the table refinement, the network
+alone, oracle, geometric), and a status panel
 with success counters. Perceiving draws the camera frustum with its image,
 RGB / depth / mask images in the GUI, the observed points, predicted boxes
 (orange) beside the ground-truth boxes (green), keypoints coloured by NOCS

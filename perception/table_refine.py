@@ -3,7 +3,7 @@
 The network estimates each object alone, from its own points. It does not
 know what the scene makes plain: every object stands or lies on the table,
 whose plane the depth around the objects gives to a millimetre. Given that
-plane (`perception.table`), each estimate is corrected in up to three steps:
+plane (`perception.table`), an estimate is corrected in these cases:
 
 1. Upright (the estimated up axis within ``upright_deg`` of the table
    normal): the up axis is turned onto the normal, the smallest rotation
@@ -25,7 +25,8 @@ plane (`perception.table`), each estimate is corrected in up to three steps:
    table.
 
 An estimate outside these cases is left as the network gave it, and so is
-every estimate of a frame whose table plane cannot be fitted. It assumes
+an upright one with too few depth points to measure and every estimate of
+a frame whose table plane cannot be fitted. It assumes
 objects rest on the table, as the scenes build them; an object stacked on
 another would get the wrong height (turn the refinement off for such
 scenes). The refinement reads only the depth and the masks, never ground
@@ -35,12 +36,16 @@ truth.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from perception.preprocess import masked_points
+from perception.preprocess import MIN_POINTS, masked_points
 from perception.table import Footprint, TablePlane, footprint
 from scenes.instance import LYING_CATEGORIES
+
+if TYPE_CHECKING:  # the estimator imports this module
+    from perception.estimator import PoseEstimate
 
 
 @dataclass(frozen=True)
@@ -63,8 +68,8 @@ class TableRefineConfig:
     """Points this far outside the fitted mug body count as handle."""
 
 
-MIN_HANDLE_POINTS = 10
-"""Fewer handle points than this: the handle is taken as hidden."""
+MIN_PART_POINTS = 10
+"""Fewer points than this on a mug's body or handle: that part is taken as unseen."""
 
 
 def turn_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -84,10 +89,10 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
 
 
-def _snap_to_footprint(R: np.ndarray, box: Footprint, n: np.ndarray, yaw_deg: float):
+def _snap_to_footprint(R: np.ndarray, box: Footprint, yaw_deg: float):
     """The rectangle side nearest the estimated x, or None when none is within ``yaw_deg``.
 
-    Returns (R turned about n onto that side, the x and z extents).
+    Returns (R turned about the table normal onto that side, the x and z extents).
     """
     x = R[:, 0]
     candidates = [(sign * box.axes[i], i) for i in (0, 1) for sign in (1.0, -1.0)]
@@ -105,7 +110,7 @@ def _fit_circle_centre(points: np.ndarray, centre: np.ndarray, radius: float,
         offset = points - centre
         dist = np.linalg.norm(offset, axis=1) + 1e-9
         body = dist < 1.25 * radius
-        if body.sum() < MIN_HANDLE_POINTS:
+        if body.sum() < MIN_PART_POINTS:
             return None
         jacobian = -offset[body] / dist[body, None]
         centre = centre - np.linalg.lstsq(jacobian, dist[body] - radius, rcond=None)[0]
@@ -126,7 +131,7 @@ def _snap_to_handle(R, t, size, points, plane: TablePlane, config: TableRefineCo
     top = np.percentile(height, 99)
     handle = ((np.linalg.norm(offset, axis=1) > radius + config.handle_margin_m)
               & (height > 0.15 * top) & (height < 0.9 * top))
-    if handle.sum() < MIN_HANDLE_POINTS:
+    if handle.sum() < MIN_PART_POINTS:
         return None
     direction = offset[handle].mean(axis=0)
     angle = np.arctan2(direction[1], direction[0])
@@ -137,8 +142,8 @@ def _snap_to_handle(R, t, size, points, plane: TablePlane, config: TableRefineCo
     return turn_onto(x, x_handle) @ R, body + (size[0] - size[2]) / 2 * x_handle
 
 
-def refine_estimate(estimate, points: np.ndarray, plane: TablePlane,
-                    config: TableRefineConfig):
+def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
+                    config: TableRefineConfig) -> PoseEstimate:
     """One estimate refined against the table; ``points`` (N, 3) are its masked depth points."""
     if not estimate.valid:
         return estimate
@@ -150,7 +155,7 @@ def refine_estimate(estimate, points: np.ndarray, plane: TablePlane,
         R = turn_onto(R[:, 1], y / np.linalg.norm(y)) @ R
         t = t + (size[0] / 2 - plane.height(t)) * n
         return replace(estimate, R=R, t=t, refinement="lying")
-    if tilt > config.upright_deg:
+    if tilt > config.upright_deg or len(points) < MIN_POINTS:
         return estimate
     R = turn_onto(R[:, 1], n) @ R
     box = footprint(points, plane)
@@ -158,7 +163,7 @@ def refine_estimate(estimate, points: np.ndarray, plane: TablePlane,
     t = t + (box.top / 2 - plane.height(t)) * n
     refinement = "upright"
     if estimate.category in config.box_categories:
-        snapped = _snap_to_footprint(R, box, n, config.yaw_deg)
+        snapped = _snap_to_footprint(R, box, config.yaw_deg)
         if snapped is not None:
             R, (size[0], size[2]) = snapped
             t = box.centre + box.top / 2 * n
@@ -171,8 +176,9 @@ def refine_estimate(estimate, points: np.ndarray, plane: TablePlane,
     return replace(estimate, R=R, t=t, size=size, refinement=refinement)
 
 
-def refine_on_table(estimates: list, depth: np.ndarray, K: np.ndarray, masks: list[np.ndarray],
-                    plane: TablePlane, config: TableRefineConfig) -> list:
+def refine_on_table(estimates: list[PoseEstimate], depth: np.ndarray, K: np.ndarray,
+                    masks: list[np.ndarray], plane: TablePlane,
+                    config: TableRefineConfig) -> list[PoseEstimate]:
     """Every estimate of a frame refined against its table ``plane`` (masks in the same order)."""
     return [refine_estimate(e, masked_points(depth, K, m & np.isfinite(depth)), plane, config)
             if e.valid else e for e, m in zip(estimates, masks, strict=True)]

@@ -122,3 +122,10 @@ def test_a_hidden_handle_keeps_the_network_yaw():
     out = refine_estimate(PoseEstimate("mug", net_R, t, size, 1.0), points, TABLE, CONFIG)
     assert out.refinement == "upright"
     assert rotation_error_deg(out.R, net_R, symmetric=False) < 1e-3
+
+
+def test_too_few_points_to_measure_leave_an_upright_estimate_alone():
+    R, t, size, points = camera_scene(np.random.default_rng(6))
+    net = PoseEstimate("camera", turn(UP, 9) @ R, t, size, 1.0)
+    out = refine_estimate(net, points[:5], TABLE, CONFIG)
+    assert out is net
