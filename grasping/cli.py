@@ -232,7 +232,7 @@ class Estimate:
               f" -> {self.out}")
         for o, e in zip(objects, estimates, strict=True):
             t_err = np.linalg.norm(np.asarray(o["t_cam"]) - e.t) * 100 if e.valid else np.nan
-            refined = f" ({e.refinement})" if getattr(e, "refinement", "") else ""
+            refined = f" ({e.refinement})" if e.refinement else ""
             print(f"  {o['id']}: {o['category']:7s} {'ok' if e.valid else e.reason}{refined}"
                   f"  |t - t_gt| = {t_err:.1f} cm")
 
