@@ -117,8 +117,10 @@ def _fit_circle_centre(points: np.ndarray, centre: np.ndarray, radius: float,
     return centre
 
 
-def _snap_to_handle(R, t, size, points, plane: TablePlane, config: TableRefineConfig):
-    """(R, t) of an upright mug turned to the handle seen in ``points``, or None."""
+def _snap_to_handle(R, t, size, points, plane: TablePlane, top: float,
+                    config: TableRefineConfig):
+    """(R, t) of an upright mug (rim ``top`` m above the table) turned to the handle seen in
+    ``points``, or None."""
     x, z = R[:, 0], R[:, 2]
     planar = np.stack([(points - t) @ x, (points - t) @ z], axis=1)
     radius = size[2] / 2  # the body's diameter is the box's z extent
@@ -128,7 +130,6 @@ def _snap_to_handle(R, t, size, points, plane: TablePlane, config: TableRefineCo
         return None
     offset = planar - centre
     height = plane.height(points)
-    top = np.percentile(height, 99)
     handle = ((np.linalg.norm(offset, axis=1) > radius + config.handle_margin_m)
               & (height > 0.15 * top) & (height < 0.9 * top))
     if handle.sum() < MIN_PART_POINTS:
@@ -169,7 +170,7 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
             t = box.centre + box.top / 2 * n
             refinement = "upright+footprint"
     elif estimate.category == "mug":
-        snapped = _snap_to_handle(R, t, size, points, plane, config)
+        snapped = _snap_to_handle(R, t, size, points, plane, box.top, config)
         if snapped is not None:
             R, t = snapped
             refinement = "upright+handle"
