@@ -62,7 +62,7 @@ class PoseEstimate:
     """Why the estimate is invalid (empty when valid)."""
     refinement: str = ""
     """What the table refinement changed: "upright", "upright+footprint", "upright+handle",
-    "lying" or "" (nothing)."""
+    "upright+circle", "lying" or "" (nothing)."""
 
     def to_json(self) -> dict:
         return {"category": self.category, "R": self.R.tolist(), "t": self.t.tolist(),

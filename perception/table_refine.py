@@ -14,13 +14,19 @@ plane (`perception.table`), an estimate is corrected in these cases:
    estimated canonical x, the yaw, the in-plane centre and the x and z
    extents are taken from the rectangle. The network chooses which side
    (the lens side, the hinge); the rectangle only sharpens the choice.
+   A laptop seen from behind its lid shows no base: where the rectangle is
+   much shorter than the network's extent, the box keeps the network's
+   extent, grown from the rectangle toward the network's centre.
 3. Mugs upright: a circle of the estimated body radius is fitted to the
    points on the table plane; points well outside it, between the base and
    the rim, are the handle. Where the handle's direction lies within
    ``handle_deg`` of the estimated canonical x (handle toward +x), the yaw
    is taken from it and the centre from the circle. A hidden handle leaves
    the network's yaw.
-4. Lying (bottle, can with the up axis within ``lying_deg`` of the plane):
+4. Cans upright: a can is a cylinder, so its in-plane centre comes from a
+   circle of the estimated radius fitted to the side between 20 and 80 % of
+   its height (a bottle's shoulders and a bowl's open top do not fit one).
+5. Lying (bottle, can with the up axis within ``lying_deg`` of the plane):
    the symmetry axis is laid flat and the centre put one radius above the
    table.
 
@@ -62,6 +68,12 @@ class TableRefineConfig:
     """Footprint side within this of the estimated x: take the yaw from the footprint."""
     box_categories: tuple[str, ...] = ("camera", "laptop")
     """Categories whose canonical box is the footprint rectangle of their points."""
+    hidden_side_categories: tuple[str, ...] = ("laptop",)
+    """Box categories whose footprint may miss a hidden part (a laptop's base behind its lid)."""
+    hidden_side_ratio: float = 1.3
+    """Network extent above this times the footprint's: that part of the footprint is hidden."""
+    cylinder_categories: tuple[str, ...] = ("can",)
+    """Upright categories whose side is a cylinder: the centre comes from a circle fit."""
     handle_deg: float = 45.0
     """Mug handle within this of the estimated x: take the yaw from the handle."""
     handle_margin_m: float = 0.012
@@ -70,6 +82,8 @@ class TableRefineConfig:
 
 MIN_PART_POINTS = 10
 """Fewer points than this on a mug's body or handle: that part is taken as unseen."""
+MAX_CIRCLE_SHIFT_M = 0.03
+"""A circle fit that moves a can's centre further than this has fitted something else."""
 
 
 def turn_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -102,6 +116,20 @@ def _snap_to_footprint(R: np.ndarray, box: Footprint, yaw_deg: float):
     return turn_onto(x, side) @ R, (box.extents[i], box.extents[1 - i])
 
 
+def _extend_hidden_sides(R: np.ndarray, t: np.ndarray, size: np.ndarray, t_network: np.ndarray,
+                         size_network: np.ndarray, ratio: float):
+    """(t, size) of a footprint box grown along x and z to the network's extent where the
+    footprint is ``ratio`` times shorter, toward the network's centre."""
+    t, size = t.copy(), size.copy()
+    for k in (0, 2):
+        if size_network[k] > ratio * size[k]:
+            axis = R[:, k]
+            toward = np.sign((t_network - t) @ axis)
+            t += toward * (size_network[k] - size[k]) / 2 * axis
+            size[k] = size_network[k]
+    return t, size
+
+
 def _fit_circle_centre(points: np.ndarray, centre: np.ndarray, radius: float,
                        iterations: int = 8) -> np.ndarray | None:
     """Centre (2,) of a circle of known ``radius`` through 2D ``points`` (N, 2), by Gauss-Newton
@@ -115,6 +143,19 @@ def _fit_circle_centre(points: np.ndarray, centre: np.ndarray, radius: float,
         jacobian = -offset[body] / dist[body, None]
         centre = centre - np.linalg.lstsq(jacobian, dist[body] - radius, rcond=None)[0]
     return centre
+
+
+def _centre_on_cylinder(R, t, size, points, plane: TablePlane, top: float):
+    """t of an upright cylinder (top ``top`` m above the table) moved in the table plane onto the
+    circle its side ``points`` lie on, or None."""
+    x, z = R[:, 0], R[:, 2]
+    height = plane.height(points)
+    side = points[(height > 0.2 * top) & (height < 0.8 * top)]
+    planar = np.stack([(side - t) @ x, (side - t) @ z], axis=1)
+    centre = _fit_circle_centre(planar, np.zeros(2), size[2] / 2)
+    if centre is None or np.linalg.norm(centre) > MAX_CIRCLE_SHIFT_M:
+        return None
+    return t + centre[0] * x + centre[1] * z
 
 
 def _snap_to_handle(R, t, size, points, plane: TablePlane, top: float,
@@ -168,12 +209,20 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         if snapped is not None:
             R, (size[0], size[2]) = snapped
             t = box.centre + box.top / 2 * n
+            if estimate.category in config.hidden_side_categories:
+                t, size = _extend_hidden_sides(R, t, size, estimate.t, estimate.size,
+                                               config.hidden_side_ratio)
             refinement = "upright+footprint"
     elif estimate.category == "mug":
         snapped = _snap_to_handle(R, t, size, points, plane, box.top, config)
         if snapped is not None:
             R, t = snapped
             refinement = "upright+handle"
+    elif estimate.category in config.cylinder_categories:
+        centred = _centre_on_cylinder(R, t, size, points, plane, box.top)
+        if centred is not None:
+            t = centred
+            refinement = "upright+circle"
     return replace(estimate, R=R, t=t, size=size, refinement=refinement)
 
 

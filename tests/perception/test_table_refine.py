@@ -129,3 +129,43 @@ def test_too_few_points_to_measure_leave_an_upright_estimate_alone():
     net = PoseEstimate("camera", turn(UP, 9) @ R, t, size, 1.0)
     out = refine_estimate(net, points[:5], TABLE, CONFIG)
     assert out is net
+
+
+def test_a_laptop_seen_from_behind_its_lid_keeps_the_network_depth():
+    rng = np.random.default_rng(7)
+    size = np.array([0.32, 0.2, 0.22])
+    R, t = resting_box(15, size, table_centre())
+    # Only the lid, a 1.5 cm slab at the back (-z) of the box, is seen: the footprint is a strip.
+    local = rng.uniform(-0.5, 0.5, (3000, 3)) * size
+    local[:, 2] = rng.uniform(-0.11, -0.095, 3000)
+    points = local @ R.T + t
+    net = PoseEstimate("laptop", turn(UP, 7) @ R, t + 0.012 * R[:, 0], size * 0.95, 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    assert out.refinement == "upright+footprint"
+    assert rotation_error_deg(out.R, R, symmetric=False) < 0.5
+    assert out.size[2] == pytest.approx(0.95 * size[2])  # the network's depth, not the strip's
+    assert out.size[0] == pytest.approx(size[0], abs=0.003)  # the width the footprint saw
+    assert np.linalg.norm(out.t - t) < 0.01
+    # A camera keeps its footprint: its box is all in view.
+    camera = refine_estimate(PoseEstimate("camera", net.R, net.t, net.size, 1.0), points, TABLE,
+                             CONFIG)
+    assert camera.size[2] == pytest.approx(0.015, abs=0.003)
+
+
+def test_an_upright_can_is_centred_on_the_circle_of_its_side():
+    rng = np.random.default_rng(8)
+    radius, height = 0.033, 0.12
+    size = np.array([2 * radius, height, 2 * radius])
+    R, t = resting_box(0, size, table_centre())
+    theta = rng.uniform(0, np.pi, 2000)  # the half of the side that faces the camera
+    local = np.stack([radius * np.cos(theta), rng.uniform(-height / 2, height / 2, 2000),
+                      -radius * np.sin(theta)], axis=1)
+    points = local @ R.T + t
+    off = 0.012 * R[:, 0] - 0.008 * R[:, 2]
+    out = refine_estimate(PoseEstimate("can", R, t + off, size, 1.0), points, TABLE, CONFIG)
+    assert out.refinement == "upright+circle"
+    assert np.linalg.norm(out.t - t) < 0.002
+    bottle = refine_estimate(PoseEstimate("bottle", R, t + off, size, 1.0), points, TABLE, CONFIG)
+    assert bottle.refinement == "upright"
+    moved = bottle.t - (t + off)
+    assert np.linalg.norm(moved - (moved @ UP) * UP) < 1e-9  # it moves along the normal only
