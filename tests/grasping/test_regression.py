@@ -16,7 +16,7 @@ from sim.world import World
 
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
-# Of 12 with the shipped estimator (step 16,000 + table refinement); measured 12/12.
+# Of 12 with the shipped estimator (step 20,000 + table refinement); measured 12/12.
 LEARNED_FLOOR = 10  # two below: estimates differ a little across CPUs, and physics with them
 
 
