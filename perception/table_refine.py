@@ -130,6 +130,11 @@ def _extend_hidden_sides(R: np.ndarray, t: np.ndarray, size: np.ndarray, t_netwo
     return t, size
 
 
+def _in_table_plane(points: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(N, 2) coordinates of ``points`` (N, 3) along an upright box's x and z, from its centre."""
+    return (points - t) @ R[:, [0, 2]]
+
+
 def _fit_circle_centre(points: np.ndarray, centre: np.ndarray, radius: float,
                        iterations: int = 8) -> np.ndarray | None:
     """Centre (2,) of a circle of known ``radius`` through 2D ``points`` (N, 2), by Gauss-Newton
@@ -148,14 +153,12 @@ def _fit_circle_centre(points: np.ndarray, centre: np.ndarray, radius: float,
 def _centre_on_cylinder(R, t, size, points, plane: TablePlane, top: float):
     """t of an upright cylinder (top ``top`` m above the table) moved in the table plane onto the
     circle its side ``points`` lie on, or None."""
-    x, z = R[:, 0], R[:, 2]
     height = plane.height(points)
     side = points[(height > 0.2 * top) & (height < 0.8 * top)]
-    planar = np.stack([(side - t) @ x, (side - t) @ z], axis=1)
-    centre = _fit_circle_centre(planar, np.zeros(2), size[2] / 2)
+    centre = _fit_circle_centre(_in_table_plane(side, R, t), np.zeros(2), size[2] / 2)
     if centre is None or np.linalg.norm(centre) > MAX_CIRCLE_SHIFT_M:
         return None
-    return t + centre[0] * x + centre[1] * z
+    return t + R[:, [0, 2]] @ centre
 
 
 def _snap_to_handle(R, t, size, points, plane: TablePlane, top: float,
@@ -163,7 +166,7 @@ def _snap_to_handle(R, t, size, points, plane: TablePlane, top: float,
     """(R, t) of an upright mug (rim ``top`` m above the table) turned to the handle seen in
     ``points``, or None."""
     x, z = R[:, 0], R[:, 2]
-    planar = np.stack([(points - t) @ x, (points - t) @ z], axis=1)
+    planar = _in_table_plane(points, R, t)
     radius = size[2] / 2  # the body's diameter is the box's z extent
     body_axis = np.array([-(size[0] - size[2]) / 2, 0.0])  # the handle shifts the box to +x
     centre = _fit_circle_centre(planar, body_axis, radius)
