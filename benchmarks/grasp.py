@@ -29,7 +29,7 @@ def make_estimator(name: str, world, checkpoint=None):
 
     if name == "oracle":
         return OracleEstimator(world)
-    from grasping.cli import load_estimator
+    from perception.estimators import load_estimator
 
     return load_estimator(name, checkpoint)
 

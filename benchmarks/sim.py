@@ -16,8 +16,8 @@ import time  # noqa: E402
 
 import mujoco  # noqa: E402
 
-from scenes.instance import make_instance  # noqa: E402
 from scenes.layout import sample_layout  # noqa: E402
+from scenes.registry import make_instance  # noqa: E402
 from sim.render import FrameRenderer  # noqa: E402
 from sim.world import World  # noqa: E402
 

@@ -20,7 +20,7 @@ import numpy as np
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
 from grasping.planner import Grasp, ObjectBelief, PlannerConfig, pick_order, plan
 from grasping.success import HoldMonitor, SuccessConfig, com_height
-from perception.estimator import Detection
+from perception.types import Detection
 from sim.render import Frame, FrameRenderer
 from sim.robot import MAX_FINGER_OPENING_M
 from sim.world import FLOOR_Z, World

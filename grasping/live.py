@@ -25,7 +25,8 @@ import viser
 
 from grasping.episode import Episode, OracleEstimator
 from grasping.planner import candidate_grasps
-from scenes.instance import check_category
+from perception.estimators import load_estimator
+from scenes.instance import parse_categories
 from scenes.layout import MAX_OBJECTS, sample_layout
 from sim.preview import colourise_depth, colourise_instances
 from sim.viewer import GT_COLOR, PRED_COLOR, SceneView, nocs_error_colours
@@ -145,9 +146,7 @@ class LiveApp:
         n = int(self.objects_in.value)
         if not 1 <= n <= MAX_OBJECTS:
             raise ValueError(f"objects must be 1-{MAX_OBJECTS}, got {n}")
-        text = self.categories_in.value.strip()
-        cats = tuple(check_category(c.strip()) for c in text.split(",") if c.strip()) or None
-        return int(self.seed_in.value), n, cats
+        return int(self.seed_in.value), n, parse_categories(self.categories_in.value)
 
     def _new_scene(self) -> None:
         seed, n, cats = self._scene_inputs()
@@ -165,8 +164,6 @@ class LiveApp:
         if name == "oracle":
             return OracleEstimator(self.world)
         if name not in self._estimators:
-            from grasping.cli import load_estimator
-
             self._estimators[name] = load_estimator(name, self.checkpoint)
         return self._estimators[name]
 

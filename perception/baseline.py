@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.estimator import Detection, PoseEstimate, invalid_estimate
 from perception.preprocess import MIN_POINTS, check_frame, masked_points
 from perception.table import NoTablePlane, TablePlane, footprint, frame_table_plane
+from perception.types import Detection, PoseEstimate, invalid_estimate
 
 
 class GeometricBaseline:

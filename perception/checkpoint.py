@@ -17,13 +17,14 @@ from safetensors.torch import load_file, save_file
 
 from perception.config import EncoderConfig, ModelConfig
 from perception.model import INKLPose
+from scenes.errors import UserError
 from scenes.files import atomic_write, atomic_write_text
 
 WEIGHTS, CONFIG = "model.safetensors", "config.json"
 CHECKPOINT_FORMAT = 1
 
 
-class BadCheckpoint(ValueError):
+class BadCheckpoint(UserError, ValueError):
     """A checkpoint that is missing, corrupted, or does not match its config."""
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from perception.preprocess import InvalidObject, prepare_object
+from scenes.errors import UserError
 from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
 from scenes.instance import LYING_CATEGORIES, SYMMETRIC_CATEGORIES, category_id
 from scenes.layout import sample_layout
@@ -28,7 +29,7 @@ ARRAYS = ("points", "rgb", "pixel_index", "nocs", "R", "t", "size", "category", 
           "handle_visible", "frame", "object_id", "instance_seed")
 
 
-class BadShard(ValueError):
+class BadShard(UserError, ValueError):
     """A shard that is cut off, corrupted or of another format."""
 
 

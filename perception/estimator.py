@@ -15,7 +15,6 @@ network alone). The estimate never reads ground truth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -25,54 +24,11 @@ from perception.checkpoint import load_checkpoint
 from perception.preprocess import InvalidObject, check_frame, prepare_object
 from perception.table import NoTablePlane, frame_table_plane
 from perception.table_refine import TableRefineConfig, refine_on_table
+from perception.types import Detection, PoseEstimate, invalid_estimate
 from scenes.instance import check_category
 
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "cpu"
 """The checkpoint shipped in the repository (safetensors + config.json)."""
-
-
-@dataclass
-class Detection:
-    """One detected object: its mask, category and detector score."""
-
-    mask: np.ndarray
-    """(H, W) bool."""
-    category: str
-    score: float = 1.0
-
-
-@dataclass
-class PoseEstimate:
-    """The estimated pose and size of one detection, camera frame (OpenCV)."""
-
-    category: str
-    R: np.ndarray
-    """(3, 3) rotation of the canonical (NOCS) frame."""
-    t: np.ndarray
-    """(3,) metres."""
-    size: np.ndarray
-    """(3,) metric extents (m)."""
-    score: float
-    keypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    """(N_kpt, 3) camera frame."""
-    keypoints_nocs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    """(N_kpt, 3) NOCS frame."""
-    valid: bool = True
-    reason: str = ""
-    """Why the estimate is invalid (empty when valid)."""
-    refinement: str = ""
-    """What the table refinement changed: "upright", "upright+footprint", "upright+handle",
-    "upright+circle", "lying" or "" (nothing)."""
-
-    def to_json(self) -> dict:
-        return {"category": self.category, "R": self.R.tolist(), "t": self.t.tolist(),
-                "size": self.size.tolist(), "score": self.score, "valid": self.valid,
-                "reason": self.reason, "refinement": self.refinement}
-
-
-def invalid_estimate(category: str, score: float, reason: str) -> PoseEstimate:
-    return PoseEstimate(category, np.eye(3), np.zeros(3), np.zeros(3), score, valid=False,
-                        reason=reason)
 
 
 class PoseEstimator:

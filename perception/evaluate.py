@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from perception.estimator import Detection
 from perception.metrics import ObjectResult, evaluate_object, markdown_table, summarise
+from perception.types import Detection
 
 ORACLE_NOTE = "ground-truth poses through the metric code: must read 100"
 

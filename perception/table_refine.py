@@ -42,16 +42,13 @@ truth.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from perception.preprocess import MIN_POINTS, masked_points
 from perception.table import Footprint, TablePlane, footprint
+from perception.types import PoseEstimate
 from scenes.instance import LYING_CATEGORIES
-
-if TYPE_CHECKING:  # the estimator imports this module
-    from perception.estimator import PoseEstimate
 
 
 @dataclass(frozen=True)

@@ -7,12 +7,12 @@ at the centre of the tight axis-aligned box of the upright object, +y up.
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+
+from scenes.errors import UserError
 
 if TYPE_CHECKING:
     # Imported where meshes are built: the perception API needs only the category
@@ -27,7 +27,7 @@ LYING_CATEGORIES = frozenset({"bottle", "can"})
 """Categories that may rest on their side."""
 
 
-class UnknownCategory(ValueError):
+class UnknownCategory(UserError, ValueError):
     """A category name outside `CATEGORIES`."""
 
 
@@ -38,10 +38,18 @@ def category_id(category: str) -> int:
 
 
 def check_category(category: str) -> str:
+    """``category`` itself, or `UnknownCategory` naming the six to choose from."""
     if category not in CATEGORIES:
         raise UnknownCategory(
             f"unknown category {category!r}; choose from {', '.join(CATEGORIES)}")
     return category
+
+
+def parse_categories(text: str | None) -> tuple[str, ...] | None:
+    """'mug,bowl' -> ('mug', 'bowl'), each checked; None or blank -> None (all six)."""
+    if text is None or not text.strip():
+        return None
+    return tuple(check_category(c.strip()) for c in text.split(",") if c.strip())
 
 
 @dataclass(frozen=True)
@@ -129,30 +137,6 @@ def centred(category: str, seed: int, parts: list[Part], collision: list[Primiti
     moved_prims = [Primitive(c.kind, c.size, tuple(np.asarray(c.pos) - centre), c.quat,
                              c.vertices) for c in collision]
     return ObjectInstance(category, seed, tuple(moved_parts), tuple(moved_prims), **kwargs)
-
-
-Generator = Callable[[int], ObjectInstance]
-_GENERATORS: dict[str, Generator] = {}
-
-
-def register(category: str) -> Callable[[Generator], Generator]:
-    """Decorator that registers a category's generator ``seed -> ObjectInstance``."""
-
-    def wrap(fn: Generator) -> Generator:
-        _GENERATORS[check_category(category)] = fn
-        return fn
-
-    return wrap
-
-
-@functools.lru_cache(maxsize=256)
-def make_instance(category: str, seed: int) -> ObjectInstance:
-    """The instance of ``category`` drawn from ``seed`` (deterministic; memoised, so treat its
-    meshes as read-only)."""
-    check_category(category)
-    import scenes.categories  # noqa: F401  (registers the generators)
-
-    return _GENERATORS[category](int(seed))
 
 
 def instance_rng(category: str, seed: int) -> np.random.Generator:

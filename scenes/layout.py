@@ -11,14 +11,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scenes.instance import CATEGORIES, LYING_CATEGORIES, check_category, make_instance
+from scenes.errors import UserError
+from scenes.instance import CATEGORIES, LYING_CATEGORIES, check_category
+from scenes.registry import make_instance
 from scenes.splits import SPLITS, instance_seed_for, scene_seed_for
 
 MAX_OBJECTS = 12
 """More objects than this do not fit the pick area without stacking."""
 
 
-class LayoutError(ValueError):
+class LayoutError(UserError, ValueError):
     """A layout that cannot be drawn or placed."""
 
 

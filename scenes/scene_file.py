@@ -29,8 +29,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from scenes.instance import ObjectInstance, Part, Primitive, centred, check_category, make_instance
+from scenes.errors import UserError
+from scenes.instance import ObjectInstance, Part, Primitive, centred, check_category
 from scenes.layout import PickArea, Placement, place
+from scenes.registry import make_instance
 
 USER_MESH_SEED = -1
 """instance_seed recorded for a user mesh (it is not drawn from a seed)."""
@@ -40,7 +42,7 @@ _FIELDS = {"category", "instance_seed", "visual", "collision", "scale", "R", "t"
            "friction", "rgba", "placement"}
 
 
-class SceneFileError(ValueError):
+class SceneFileError(UserError, ValueError):
     """A scene file that cannot be used; the message names the object and the field."""
 
 

@@ -7,7 +7,11 @@ Scene layouts have their own seeds (`scene_seed_for`), in disjoint ranges too.
 
 from __future__ import annotations
 
+from typing import Literal
+
 SPLITS = ("train", "val", "test")
+Split = Literal["train", "val", "test"]
+"""A split name, as the commands' ``--split`` flags take it."""
 
 INSTANCE_SEEDS: dict[str, range] = {
     "train": range(0, 1_000_000),

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from scenes.errors import UserError
 from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
 from sim.render import Frame
 from sim.world import World
@@ -23,7 +24,7 @@ from sim.world import World
 FILES = ("rgb.png", "depth.npy", "instances.png", "scene.json")
 
 
-class BadFrame(ValueError):
+class BadFrame(UserError, ValueError):
     """A frame folder that is missing files or holds inconsistent ones."""
 
 

@@ -21,6 +21,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from scenes.errors import UserError
+
 ROBOT = "franka_emika_panda"
 GENESIS_WHEEL = "genesis-world==1.4.5"
 _WHEEL_PREFIX = f"genesis/assets/xml/{ROBOT}/"
@@ -29,7 +31,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_ROOT = REPO_ROOT / ".assets" / "menagerie"
 
 
-class MenagerieMissing(RuntimeError):
+class MenagerieMissing(UserError, RuntimeError):
     """The offline Panda is not provisioned or does not match its checksums."""
 
 

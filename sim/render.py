@@ -18,6 +18,7 @@ from dataclasses import dataclass  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from scenes.errors import UserError  # noqa: E402
 from sim.camera import intrinsics  # noqa: E402
 from sim.world import World  # noqa: E402
 
@@ -27,7 +28,7 @@ HANDLE_VISIBLE_MIN_FRACTION = 0.02
 """... and they are at least this share of the mug's mask."""
 
 
-class NoGLContext(RuntimeError):
+class NoGLContext(UserError, RuntimeError):
     """No OpenGL context could be created for off-screen rendering."""
 
 

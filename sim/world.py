@@ -15,8 +15,9 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from scenes.categories.mug import HANDLE_PART
-from scenes.instance import ObjectInstance, Primitive, make_instance
+from scenes.instance import ObjectInstance, Primitive
 from scenes.layout import Placement
+from scenes.registry import make_instance
 from sim.camera import CameraConfig, look_at, mujoco_camera_rotation, opencv_pose_from_mujoco
 from sim.robot import (
     HOME_QPOS,

@@ -1,3 +1,1 @@
-"""One generator per NOCS category; importing this package registers them all."""
-
-from scenes.categories import bottle, bowl, camera, can, laptop, mug  # noqa: F401
+"""One generator per NOCS category (`scenes.registry` lists them)."""

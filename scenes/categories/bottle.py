@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng, register
+from scenes.instance import ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import colour, cylinder_y, revolve
 
 SIZE_RANGE = {"diameter": (0.055, 0.068), "height": (0.17, 0.29)}
@@ -20,7 +20,6 @@ def grasp_width(p: dict) -> float:
     return float(2 * p["neck_r"] + 0.004)
 
 
-@register("bottle")
 def make_bottle(seed: int) -> ObjectInstance:
     rng = instance_rng("bottle", seed)
     body_r = rng.uniform(*SIZE_RANGE["diameter"]) / 2

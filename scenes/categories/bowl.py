@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng, register
+from scenes.instance import ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import colour, cylinder_y, revolve, shell_ring
 
 SIZE_RANGE = {"diameter": (0.12, 0.18), "height": (0.045, 0.08)}
@@ -26,7 +26,6 @@ def grasp_width(p: dict) -> float:
     return float(p["t"])
 
 
-@register("bowl")
 def make_bowl(seed: int) -> ObjectInstance:
     rng = instance_rng("bowl", seed)
     rim_r = rng.uniform(*SIZE_RANGE["diameter"]) / 2

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng, register
+from scenes.instance import ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import box_mesh, box_prim, colour, cylinder_mesh, revolve
 
 SIZE_RANGE = {"width": (0.10, 0.14), "height": (0.065, 0.10), "body_depth": (0.035, 0.05)}
@@ -19,7 +19,6 @@ def grasp_width(p: dict) -> float:
     return float(p["d"])
 
 
-@register("camera")
 def make_camera(seed: int) -> ObjectInstance:
     rng = instance_rng("camera", seed)
     w = rng.uniform(*SIZE_RANGE["width"])

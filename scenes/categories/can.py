@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng, register
+from scenes.instance import ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import colour, cylinder_y, revolve
 
 SIZE_RANGE = {"diameter": (0.052, 0.068), "height": (0.08, 0.16)}
@@ -20,7 +20,6 @@ def grasp_width(p: dict) -> float:
     return float(2 * p["r"])
 
 
-@register("can")
 def make_can(seed: int) -> ObjectInstance:
     rng = instance_rng("can", seed)
     r = rng.uniform(*SIZE_RANGE["diameter"]) / 2

@@ -7,7 +7,7 @@ turns 24-29 deg in a parallel gripper (GRASP-NOTES.md).
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng, register
+from scenes.instance import ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import box_mesh, box_prim, colour
 
 SIZE_RANGE = {"width": (0.28, 0.36), "depth": (0.19, 0.25), "angle_deg": (0.0, 130.0)}
@@ -24,7 +24,6 @@ def grasp_width(p: dict) -> float:
     return float(p["lid_t"] if p["angle_deg"] > 30 else p["base_t"] + p["lid_t"])
 
 
-@register("laptop")
 def make_laptop(seed: int) -> ObjectInstance:
     rng = instance_rng("laptop", seed)
     w = rng.uniform(*SIZE_RANGE["width"])

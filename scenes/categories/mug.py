@@ -3,7 +3,7 @@
 import numpy as np
 import trimesh
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng, register
+from scenes.instance import ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import capsule_chain, colour, cylinder_mesh, cylinder_y, revolve, shell_ring
 
 SIZE_RANGE = {"diameter": (0.065, 0.09), "height": (0.08, 0.115)}
@@ -21,7 +21,6 @@ def grasp_width(p: dict) -> float:
     return float(p["t"])
 
 
-@register("mug")
 def make_mug(seed: int) -> ObjectInstance:
     rng = instance_rng("mug", seed)
     r = rng.uniform(*SIZE_RANGE["diameter"]) / 2

@@ -8,8 +8,8 @@ estimator picks a few at most) fails them and noise does not.
 
 import pytest
 
-from grasping.cli import load_estimator
 from grasping.episode import Episode, OracleEstimator
+from perception.estimators import load_estimator
 from scenes.instance import CATEGORIES
 from scenes.layout import sample_layout
 from sim.world import World

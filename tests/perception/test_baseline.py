@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from perception.baseline import GeometricBaseline
-from perception.estimator import Detection
 from perception.metrics import evaluate_object
+from perception.types import Detection
 from scenes.layout import Placement
 from sim.render import FrameRenderer
 from sim.world import World

@@ -2,10 +2,11 @@ import numpy as np
 import pytest
 
 from perception.checkpoint import save_checkpoint
-from perception.estimator import Detection, PoseEstimator
+from perception.estimator import PoseEstimator
 from perception.model import INKLPose
 from perception.preprocess import MIN_POINTS
 from perception.table_refine import TableRefineConfig
+from perception.types import Detection
 
 
 @pytest.fixture

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from perception.estimator import PoseEstimate, invalid_estimate
 from perception.metrics import rotation_error_deg
 from perception.table_refine import TableRefineConfig, refine_estimate
+from perception.types import PoseEstimate, invalid_estimate
 from tests.perception.table_scene import (
     TABLE,
     UP,

@@ -3,8 +3,9 @@ import importlib
 import numpy as np
 import pytest
 
-from scenes.instance import CATEGORIES, UnknownCategory, category_id, make_instance
+from scenes.instance import CATEGORIES, UnknownCategory, category_id, parse_categories
 from scenes.layout import Placement
+from scenes.registry import make_instance
 from sim.world import World, WorldConfig
 
 SEEDS = range(100)
@@ -19,6 +20,13 @@ def test_categories_follow_the_nocs_order():
 def test_unknown_category_is_rejected_with_the_choices():
     with pytest.raises(UnknownCategory, match="choose from bottle"):
         make_instance("cup", 0)
+
+
+def test_category_lists_are_parsed_and_checked():
+    assert parse_categories(" mug, bowl ,") == ("mug", "bowl")
+    assert parse_categories("") is None and parse_categories(None) is None
+    with pytest.raises(UnknownCategory, match="'cup'"):
+        parse_categories("mug,cup")
 
 
 def test_instances_are_deterministic_functions_of_their_seed():

@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from scenes.instance import CATEGORIES, make_instance
+from scenes.instance import CATEGORIES
 from scenes.layout import LayoutError, footprint_radius, sample_layout
+from scenes.registry import make_instance
 from scenes.splits import INSTANCE_SEEDS, split_of_instance
 
 

@@ -16,7 +16,7 @@ FILE_SCALE = 1000.0
 
 def _cup() -> trimesh.Trimesh:
     """A cup shell and a torus handle (the procedural mug's parts), fused into one mesh."""
-    from scenes.instance import make_instance
+    from scenes.registry import make_instance
 
     mug = make_instance("mug", 5)
     return mug.part("body").mesh.union(mug.part("handle").mesh)  # +y up, handle toward +x

@@ -1,0 +1,1 @@
+"""The grasping layer's commands: `pick` and `view`."""

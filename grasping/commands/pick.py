@@ -1,0 +1,71 @@
+"""`inkl-grasp pick`: the Panda picks every object of a scene; report.json and video.mp4."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from sim.commands.scene import SceneArgs
+
+
+@dataclass
+class Pick(SceneArgs):
+    """Pick up every object of a scene with the Panda; writes report.json and video.mp4."""
+
+    out: Path = Path("out/pick")
+    """Output folder."""
+    estimator: Literal["inkl-pose", "inkl-pose-network", "oracle", "geometric"] = "inkl-pose"
+    """Where the poses come from: the learned estimator with the table refinement
+    (default), the network alone, the simulator's ground truth (oracle, labelled as such),
+    or the geometric baseline."""
+    checkpoint: Path | None = None
+    """Checkpoint folder for inkl-pose (default: the shipped one)."""
+    video: bool = True
+    """Write video.mp4 of the default camera."""
+    record: Path | None = None
+    """Also save a viser scene recording (.viser) of the episode."""
+
+    def run(self) -> None:
+        import json
+
+        from grasping.episode import Episode, EpisodeReport, OracleEstimator
+        from perception.estimators import load_estimator
+        from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
+
+        ensure_writable_dir(self.out)
+        world = self.build_world()
+        estimator = (OracleEstimator(world) if self.estimator == "oracle"
+                     else load_estimator(self.estimator, self.checkpoint))
+        recorder = None
+        if self.record is not None:
+            from sim.viewer import EpisodeRecorder
+
+            recorder = EpisodeRecorder(world)
+        episode = Episode(world, estimator, record_video=self.video,
+                          on_tick=recorder.tick if recorder else None)
+        if recorder:
+            recorder.attach(episode)
+        results = episode.run()
+        episode.close()
+        report = EpisodeReport(self.seed, self.estimator, results).to_json()
+        atomic_write_text(self.out / "report.json", json.dumps(report, indent=1))
+        if self.video and episode.frames:
+            import imageio.v2 as imageio
+
+            fps = episode.config.video_fps
+            atomic_write(self.out / "video.mp4", lambda p: imageio.mimwrite(
+                p, episode.frames, fps=fps, macro_block_size=8))
+        if recorder:
+            recorder.save(self.record)
+        label = " (ground-truth poses)" if self.estimator == "oracle" else ""
+        print(f"seed {self.seed}, estimator {self.estimator}{label}:")
+        print("| object | category | result | grasp | clean | wall s |")
+        print("|---|---|---|---|---|---|")
+        for r in results:
+            print(f"| {r.object_id} | {r.category} | {'picked' if r.success else r.reason} |"
+                  f" {(r.grasp or {}).get('source', '-')} | {'yes' if r.clean else 'no'} |"
+                  f" {r.wall_s:.1f} |")
+        s = report["summary"]
+        print(f"{s['succeeded']}/{s['attempted']} picked -> {self.out / 'report.json'}"
+              + (f", {self.out / 'video.mp4'}" if self.video else ""))

@@ -1,0 +1,1 @@
+"""The perception layer's commands: `gen-data`, `train`, `eval-pose`, `estimate`."""

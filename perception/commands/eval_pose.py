@@ -1,0 +1,41 @@
+"""`inkl-grasp eval-pose`: NOCS metrics on rendered held-out frames."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from scenes.errors import UserError
+from scenes.splits import Split
+
+
+@dataclass
+class EvalPose:
+    """NOCS metrics of the estimator, the geometric baseline and an oracle on rendered frames."""
+
+    out: Path
+    """Metrics JSON file; a markdown table is written beside it (.md)."""
+    split: Split = "test"
+    """Held-out split to render frames from."""
+    frames: int = 600
+    """Rendered frames (about 3.5 objects each)."""
+    checkpoint: Path | None = None
+    """Checkpoint folder (default: the shipped one)."""
+
+    def run(self) -> None:
+        import json
+
+        from perception.estimators import load_estimator
+        from perception.evaluate import evaluate, report
+        from scenes.files import atomic_write_text
+
+        if self.frames < 1:
+            raise UserError(f"--frames must be at least 1, got {self.frames}")
+        est = load_estimator("inkl-pose", self.checkpoint)
+        summary = evaluate(est, self.frames, self.split)
+        summary["checkpoint"] = str(est.checkpoint)
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.out, json.dumps(summary, indent=1))
+        table = report(summary, est.checkpoint)
+        atomic_write_text(self.out.with_suffix(".md"), table)
+        print(table)

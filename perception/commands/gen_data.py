@@ -1,0 +1,41 @@
+"""`inkl-grasp gen-data`: rendered per-object training samples in resumable shards."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from scenes.errors import UserError
+from scenes.splits import Split
+
+
+@dataclass
+class GenData:
+    """Render per-object training samples into compressed, resumable shards."""
+
+    out: Path
+    """Output folder (shards + meta.json); an interrupted run resumes where it stopped."""
+    split: Split = "train"
+    """Instance and scene seeds to draw from."""
+    frames: int = 1000
+    """Number of rendered frames."""
+    views_per_scene: int = 4
+    """Camera viewpoints per built scene."""
+    crop_size: int = 64
+    """Side (px) of the RGB crop stored per object (the paper preset uses 224)."""
+    depth_noise: bool = True
+    """Apply the depth-sensor noise model."""
+
+    def run(self) -> None:
+        from perception.data import GenConfig, generate
+
+        if self.frames < 1:
+            raise UserError(f"--frames must be at least 1, got {self.frames}")
+        start = time.perf_counter()
+        config = GenConfig(split=self.split, frames=self.frames,
+                           views_per_scene=self.views_per_scene, crop_size=self.crop_size,
+                           depth_noise=self.depth_noise)
+        shards = generate(config, self.out)
+        print(f"{len(shards)} shards of {self.split} data in {self.out}"
+              f" ({time.perf_counter() - start:.0f} s)")

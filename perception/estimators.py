@@ -1,0 +1,39 @@
+"""Pose estimators by name: the one factory the commands, the live app and the benchmarks use.
+
+- ``inkl-pose``: the INKL-Pose network from a checkpoint, then the table
+  refinement (what the demo runs);
+- ``inkl-pose-network``: the same network alone;
+- ``geometric``: the learning-free baseline of `perception.baseline`.
+
+The grasping layer adds the labelled ``oracle`` (ground truth), which needs
+the simulated world and so does not live here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from scenes.errors import UserError
+
+ESTIMATORS = ("inkl-pose", "inkl-pose-network", "geometric")
+"""The names `load_estimator` takes."""
+
+
+class UnknownEstimator(UserError, ValueError):
+    """An estimator name outside `ESTIMATORS`."""
+
+
+def load_estimator(name: str, checkpoint: str | Path | None = None):
+    """The pose estimator called ``name``; ``checkpoint`` is the network's folder (None: the
+    shipped one) and is unused by ``geometric``."""
+    if name not in ESTIMATORS:
+        raise UnknownEstimator(f"unknown estimator {name!r}: use {', '.join(ESTIMATORS)}")
+    if name == "geometric":
+        from perception.baseline import GeometricBaseline
+
+        return GeometricBaseline()
+    from perception.estimator import PoseEstimator
+    from perception.table_refine import TableRefineConfig
+
+    return PoseEstimator.from_checkpoint(
+        checkpoint, table=TableRefineConfig(enabled=name == "inkl-pose"))

@@ -1,0 +1,1 @@
+"""The simulation layer's commands: `render` (and the scene flags that `pick` shares)."""
