@@ -59,6 +59,11 @@ class LiveApp:
     def __init__(self, config: LiveConfig = LiveConfig(), checkpoint=None):
         self.config = config
         self.checkpoint = checkpoint
+        # The first world before the server: a bad scene file fails before anything listens.
+        if config.scene is not None:
+            self.world = World.from_scene_file(config.scene, config.seed)
+        else:
+            self.world = World.build(sample_layout(config.seed, config.objects))
         self.server = viser.ViserServer(host=config.host, port=config.port, verbose=False)
         self.server.gui.configure_theme(dark_mode=False)
         self.actions: queue.Queue = queue.Queue()
@@ -70,14 +75,6 @@ class LiveApp:
         self._ticks = 0
         self.episode: Episode | None = None
         self._build_gui()
-        if config.scene is not None:
-            from scenes.scene_file import load_scene_file, scene_placements
-
-            specs = load_scene_file(config.scene)
-            self.world = World.build(scene_placements(specs, config.seed),
-                                     instances=[s.instance for s in specs])
-        else:
-            self.world = World.build(sample_layout(config.seed, config.objects))
         self.view = SceneView(self.server, self.world)
         self.view.set_initial_camera()
         # OpenGL contexts belong to the thread that made them: every renderer

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.preprocess import MIN_POINTS, check_frame, masked_points
+from perception.frames import check_detection_categories, check_rgbd
+from perception.preprocess import MIN_POINTS, masked_points
 from perception.table import NoTablePlane, TablePlane, footprint, frame_table_plane
 from perception.types import Detection, PoseEstimate, invalid_estimate
 
@@ -32,21 +33,22 @@ class GeometricBaseline:
 
     def estimate(self, rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
                  detections: list[Detection]) -> list[PoseEstimate]:
-        check_frame(rgb, depth, K)
+        check_rgbd(rgb, depth, K)
+        check_detection_categories(detections)
         rng = np.random.default_rng(self.seed)
         try:
             plane = frame_table_plane(depth, K, [d.mask for d in detections], rng)
         except NoTablePlane as err:
-            return [invalid_estimate(d.category, d.score, str(err)) for d in detections]
+            return [invalid_estimate(d.category, str(err)) for d in detections]
         return [self._one(det, depth, K, plane) for det in detections]
 
     @staticmethod
     def _one(det: Detection, depth, K, plane: TablePlane) -> PoseEstimate:
         if det.mask.shape != depth.shape or not det.mask.any():
-            return invalid_estimate(det.category, det.score, "empty mask")
+            return invalid_estimate(det.category, "empty mask")
         points = masked_points(depth, K, det.mask.astype(bool) & np.isfinite(depth))
         if len(points) < MIN_POINTS:
-            return invalid_estimate(det.category, det.score,
+            return invalid_estimate(det.category,
                                     f"only {len(points)} valid depth points in the mask")
         # A frame on the table: y = the plane normal, x along the footprint's longer side.
         box = footprint(points, plane)

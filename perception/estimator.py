@@ -7,7 +7,9 @@ Per detection: mask -> valid depth points (sampled to the model's N, fewer
 handled by repetition), RGB crop; all valid objects of a frame run in one
 batch; outputs are in the camera frame of K. An object that cannot be
 estimated (empty mask, too few valid depths, NaN depth) gets an estimate
-marked invalid with its reason; it never fails the batch. The network's
+marked invalid with its reason and no score; it never fails the batch. A frame
+that cannot be a camera's (`perception.frames.check_rgbd`: depth in
+millimetres, a non-positive focal length, ...) raises `BadFrame`. The network's
 estimates are then refined against the table plane
 (`perception.table_refine`; ``TableRefineConfig(enabled=False)`` gives the
 network alone). The estimate never reads ground truth.
@@ -21,11 +23,11 @@ import numpy as np
 import torch
 
 from perception.checkpoint import load_checkpoint
-from perception.preprocess import InvalidObject, check_frame, prepare_object
+from perception.frames import check_detection_categories, check_rgbd
+from perception.preprocess import InvalidObject, prepare_object
 from perception.table import NoTablePlane, frame_table_plane
 from perception.table_refine import TableRefineConfig, refine_on_table
 from perception.types import Detection, PoseEstimate, invalid_estimate
-from scenes.instance import check_category
 
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "cpu"
 """The checkpoint shipped in the repository (safetensors + config.json)."""
@@ -76,12 +78,12 @@ class PoseEstimator:
     def estimate_network(self, rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
                          detections: list[Detection]) -> list[PoseEstimate]:
         """The network's estimates alone, before the table refinement."""
-        check_frame(rgb, depth, K)
+        check_rgbd(rgb, depth, K)
+        check_detection_categories(detections)
         rng = np.random.default_rng(self.seed)
         estimates: list[PoseEstimate | None] = [None] * len(detections)
         inputs, slots = [], []
         for i, det in enumerate(detections):
-            check_category(det.category)
             try:
                 if det.mask.shape != depth.shape:
                     raise InvalidObject(f"mask shape {det.mask.shape} is not {depth.shape}")
@@ -89,7 +91,7 @@ class PoseEstimator:
                                              self.crop_size, rng))
                 slots.append(i)
             except InvalidObject as err:
-                estimates[i] = invalid_estimate(det.category, det.score, str(err))
+                estimates[i] = invalid_estimate(det.category, str(err))
         if inputs:
             out = self.model(
                 torch.from_numpy(np.stack([x.points for x in inputs])),

@@ -45,16 +45,6 @@ def masked_points(depth: np.ndarray, K: np.ndarray, mask: np.ndarray) -> np.ndar
     return pixels_to_points(u, v, depth[v, u], K)
 
 
-def check_frame(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray) -> None:
-    """Raises ValueError naming the array when the frame breaks the perception API."""
-    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ValueError(f"rgb must be uint8 (H, W, 3), got {rgb.dtype} {rgb.shape}")
-    if depth.dtype != np.float32 or depth.shape != rgb.shape[:2]:
-        raise ValueError(f"depth must be float32 {rgb.shape[:2]}, got {depth.dtype} {depth.shape}")
-    if np.asarray(K).shape != (3, 3):
-        raise ValueError(f"K must be (3, 3), got {np.asarray(K).shape}")
-
-
 def crop_box(mask: np.ndarray, margin: float = 0.1) -> tuple[int, int, int]:
     """Square box (row0, col0, side) around ``mask``, grown by ``margin`` of its size.
 

@@ -35,8 +35,8 @@ class PoseEstimate:
     """(3,) metres."""
     size: np.ndarray
     """(3,) metric extents (m)."""
-    score: float
-    """The detection's score, carried through."""
+    score: float | None
+    """The detection's score, carried through; None when the estimate is invalid."""
     keypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     """(N_kpt, 3) camera frame."""
     keypoints_nocs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -55,7 +55,7 @@ class PoseEstimate:
                 "reason": self.reason, "refinement": self.refinement}
 
 
-def invalid_estimate(category: str, score: float, reason: str) -> PoseEstimate:
-    """The estimate of a detection that could not be estimated, saying why."""
-    return PoseEstimate(category, np.eye(3), np.zeros(3), np.zeros(3), score, valid=False,
+def invalid_estimate(category: str, reason: str) -> PoseEstimate:
+    """The estimate of a detection that could not be estimated: no score, and the reason."""
+    return PoseEstimate(category, np.eye(3), np.zeros(3), np.zeros(3), None, valid=False,
                         reason=reason)

@@ -7,8 +7,14 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+from scenes.errors import UserError
+
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+
+
+class OutputError(UserError, PermissionError):
+    """An output path that results cannot be written to."""
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
@@ -35,15 +41,36 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
-def ensure_writable_dir(path: str | Path) -> Path:
-    """Creates ``path`` if needed and checks files can be written there."""
+def check_writable_dir(path: str | Path) -> Path:
+    """Checks that ``path`` is, or can be made, a folder to write results in, creating nothing:
+    a run that fails before it writes leaves no empty folder behind."""
     path = Path(path)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = tempfile.NamedTemporaryFile(dir=path, prefix=".write-test.", delete=True)
-        probe.close()
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OutputError(f"cannot write to output folder {path}: {existing} is a file;"
+                          " choose another --out")
+    try:  # a probe file, not os.access: root passes os.access on read-only mounts
+        tempfile.NamedTemporaryFile(dir=existing, prefix=".write-test.").close()
     except OSError as err:
-        raise PermissionError(
-            f"cannot write to output folder {path} ({err.strerror}); choose another --out"
-        ) from err
+        raise OutputError(f"cannot write to output folder {path} ({err.strerror});"
+                          " choose another --out") from err
+    return path
+
+
+def check_writable_file(path: str | Path) -> Path:
+    """Checks that a result file can be written at ``path`` (not a folder), creating nothing."""
+    path = Path(path)
+    if path.is_dir():
+        raise OutputError(f"--out {path} is a folder; give a file name, e.g. {path}/out.json")
+    check_writable_dir(path.parent)
+    return path
+
+
+def ensure_writable_dir(path: str | Path) -> Path:
+    """Creates ``path`` if needed (after `check_writable_dir`): call it when results are
+    ready to be written."""
+    path = check_writable_dir(path)
+    path.mkdir(parents=True, exist_ok=True)
     return path

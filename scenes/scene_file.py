@@ -31,7 +31,7 @@ import trimesh
 
 from scenes.errors import UserError
 from scenes.instance import ObjectInstance, Part, Primitive, centred, check_category
-from scenes.layout import PickArea, Placement, place
+from scenes.layout import MAX_OBJECTS, PickArea, Placement, place
 from scenes.registry import make_instance
 
 USER_MESH_SEED = -1
@@ -71,9 +71,14 @@ def load_scene_file(path: str | Path) -> list[SceneObjectSpec]:
         raise SceneFileError(f"scene file {path} not found") from None
     except json.JSONDecodeError as err:
         raise SceneFileError(f"scene file {path} is not valid JSON ({err})") from err
+    except UnicodeDecodeError as err:
+        raise SceneFileError(f"scene file {path} is not UTF-8 text ({err})") from err
     objects = data.get("objects") if isinstance(data, dict) else None
     if not isinstance(objects, list) or not objects:
         raise SceneFileError(f"scene file {path} needs a non-empty list under 'objects'")
+    if len(objects) > MAX_OBJECTS:
+        raise SceneFileError(f"scene file {path} holds {len(objects)} objects; at most"
+                             f" {MAX_OBJECTS} fit the pick area (the same limit as --objects)")
     return [_object(i, o, path.parent) for i, o in enumerate(objects)]
 
 
@@ -93,10 +98,10 @@ def _object(i: int, o: dict, base: Path) -> SceneObjectSpec:
         raise fail("category", str(err)) from None
     placement = _placement(o.get("placement"), category, fail)
     if "visual" not in o:
-        if "instance_seed" not in o or not isinstance(o["instance_seed"], int):
-            raise fail("instance_seed", "a procedural object needs an integer instance_seed"
-                       " (or give 'visual' for a mesh)")
-        seed = o["instance_seed"]
+        seed = o.get("instance_seed")
+        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+            raise fail("instance_seed", "a procedural object needs a non-negative integer"
+                       f" instance_seed, got {seed!r} (or give 'visual' for a mesh)")
         inst = make_instance(category, seed)
         return SceneObjectSpec(inst, _with_instance(placement, seed), seed)
     inst = user_mesh_instance(o, category, base, fail)
@@ -109,16 +114,27 @@ def _with_instance(placement, seed):
     return Placement(placement.category, seed, placement.x, placement.y, placement.yaw)
 
 
-def _placement(p, category: str, fail) -> Placement | None:
+def _placement(p, category: str, fail, area: PickArea = PickArea()) -> Placement | None:
     if p is None:
         return None
     if not isinstance(p, dict) or not {"x", "y"} <= set(p):
         raise fail("placement", "needs numbers x and y (and optionally yaw), metres/radians")
-    try:
-        return Placement(category, USER_MESH_SEED, float(p["x"]), float(p["y"]),
-                         float(p.get("yaw", 0.0)))
-    except (TypeError, ValueError):
-        raise fail("placement", "x, y and yaw must be numbers") from None
+    x, y = _number(p["x"], "placement.x", fail), _number(p["y"], "placement.y", fail)
+    yaw = _number(p.get("yaw", 0.0), "placement.yaw", fail)
+    (x0, x1), (y0, y1) = area.x_range, area.y_range
+    if not (x0 <= x <= x1 and y0 <= y <= y1):
+        raise fail("placement", f"({x:g}, {y:g}) m is outside the pick area, x {x0}-{x1} m and"
+                   f" y {y0}-{y1} m in front of the robot")
+    return Placement(category, USER_MESH_SEED, x, y, yaw)
+
+
+def _number(value, field: str, fail, positive: bool = False) -> float:
+    """A finite number (and > 0 when ``positive``); JSON booleans and NaN do not count."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not np.isfinite(value) or (positive and not value > 0):
+        kind = "a positive finite number" if positive else "a finite number"
+        raise fail(field, f"must be {kind}, got {value!r}")
+    return float(value)
 
 
 def _matrix(o: dict, key: str, shape, default, fail) -> np.ndarray:
@@ -150,22 +166,19 @@ def user_mesh_instance(o: dict, category: str, base: Path, fail) -> ObjectInstan
     if not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0:
         raise fail("R", "is not a rotation (orthonormal, determinant +1)")
     t = _matrix(o, "t", (3,), np.zeros(3), fail)
-    scale = o.get("scale", 1.0)
-    if not isinstance(scale, (int, float)) or not scale > 0:
-        raise fail("scale", f"must be a positive number, got {scale!r}")
-    mass = o.get("mass_kg")
-    if not isinstance(mass, (int, float)) or not mass > 0:
-        raise fail("mass_kg", f"must be a positive mass in kg, got {mass!r}")
-    friction = o.get("friction", 0.9)
-    if not isinstance(friction, (int, float)) or not friction > 0:
-        raise fail("friction", f"must be a positive number, got {friction!r}")
-    rgba = tuple(_matrix(o, "rgba", (4,), (0.7, 0.7, 0.7, 1.0), fail))
+    scale = _number(o.get("scale", 1.0), "scale", fail, positive=True)
+    mass = _number(o.get("mass_kg"), "mass_kg", fail, positive=True)
+    friction = _number(o.get("friction", 0.9), "friction", fail, positive=True)
+    rgba = _matrix(o, "rgba", (4,), (0.7, 0.7, 0.7, 1.0), fail)
+    if np.any(rgba < 0) or np.any(rgba > 1):
+        raise fail("rgba", f"must be 4 numbers in [0, 1], got {rgba.tolist()}")
     transform = np.eye(4)
     transform[:3, :3] = R * scale
     transform[:3, 3] = t
     visual_path = base / str(o["visual"])
     visual = _load_mesh(visual_path, "visual", fail)
     visual.apply_transform(transform)
+    _check_solid(visual, "visual", visual_path, fail)
     extent = visual.extents
     if max(extent[0], extent[2]) > TABLE_LIMIT_M or extent[1] > TABLE_LIMIT_M:
         raise fail("visual", f"the transformed mesh is {extent.round(3).tolist()} m, larger"
@@ -179,7 +192,7 @@ def user_mesh_instance(o: dict, category: str, base: Path, fail) -> ObjectInstan
         for k, rel in enumerate(pieces):
             piece = _load_mesh(base / str(rel), f"collision[{k}]", fail)
             piece.apply_transform(transform)
-            hulls.append(piece.convex_hull)
+            hulls.append(_check_solid(piece, f"collision[{k}]", base / str(rel), fail))
     elif not visual.is_watertight:
         raise fail("visual", f"{visual_path.name} is not watertight, so neither its mass nor a"
                    " convex decomposition can be computed; repair it (e.g. trimesh's"
@@ -187,10 +200,32 @@ def user_mesh_instance(o: dict, category: str, base: Path, fail) -> ObjectInstan
     else:
         hulls = convex_pieces(visual, visual_path)
     collision = [Primitive("mesh", (), (0.0, 0.0, 0.0), vertices=h.vertices) for h in hulls]
-    return centred(category, USER_MESH_SEED, [Part("body", visual, rgba)], collision,
+    return centred(category, USER_MESH_SEED, [Part("body", visual, tuple(rgba))], collision,
                    mass_kg=float(mass), friction=float(friction),
                    mass_on_collision=not visual.is_watertight,
                    params={"visual": str(visual_path)})
+
+
+MIN_SOLID_VOLUME_M3 = 1e-8
+"""Convex hulls smaller than this (10 mm^3) are flat or degenerate: no solid to simulate."""
+
+
+def _check_solid(mesh: trimesh.Trimesh, field: str, path: Path, fail) -> trimesh.Trimesh:
+    """``mesh``'s convex hull, or a `SceneFileError` where no solid can be made of the mesh
+    (NaN vertices, fewer than 4 points, all on a plane)."""
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise fail(field, f"{path.name} holds NaN or infinite vertices")
+    # A flat hull's volume divides by zero inside trimesh: the answer, not a warning to print.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        try:
+            hull = mesh.convex_hull
+            volume = hull.volume
+        except Exception:  # qhull raises its own error types on flat or tiny inputs
+            hull, volume = None, 0.0
+    if hull is None or len(hull.vertices) < 4 or not volume > MIN_SOLID_VOLUME_M3:
+        raise fail(field, f"{path.name} is flat or degenerate ({len(mesh.vertices)} vertices):"
+                   " no solid can be made of it; give a closed mesh with volume")
+    return hull
 
 
 def convex_pieces(mesh: trimesh.Trimesh, source: Path) -> list[trimesh.Trimesh]:

@@ -1,31 +1,25 @@
-"""The rendered-frame files of DESIGN.md: rgb.png, depth.npy, instances.png, scene.json.
+"""Writes the rendered-frame files of DESIGN.md: rgb.png, depth.npy, instances.png, scene.json.
 
 - ``rgb.png``: 8-bit RGB.
 - ``depth.npy``: float32 (H, W) planar depth in metres, 0 = no return.
 - ``instances.png``: 16-bit PNG, pixel = object id + 1, 0 = background.
 - ``scene.json``: camera (K, OpenCV T_world_cam, size) and objects with their
   poses in the world and in the camera frame.
+
+`perception.frames.read_frame_folder` reads them back, checked.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
-from scenes.errors import UserError
 from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
 from sim.render import Frame
 from sim.world import World
-
-FILES = ("rgb.png", "depth.npy", "instances.png", "scene.json")
-
-
-class BadFrame(UserError, ValueError):
-    """A frame folder that is missing files or holds inconsistent ones."""
 
 
 def scene_record(world: World, frame: Frame) -> dict:
@@ -61,33 +55,3 @@ def save_frame(out_dir: str | Path, world: World, frame: Frame) -> Path:
     atomic_write(out / "instances.png", lambda p: Image.fromarray(ids).save(p))
     atomic_write_text(out / "scene.json", json.dumps(scene_record(world, frame), indent=1))
     return out
-
-
-@dataclass
-class LoadedFrame:
-    """A frame read back from its files."""
-
-    rgb: np.ndarray
-    depth: np.ndarray
-    instances: np.ndarray
-    """(H, W) int32 object id, -1 = background."""
-    K: np.ndarray
-    scene: dict
-
-
-def load_frame(frame_dir: str | Path) -> LoadedFrame:
-    """Reads a frame folder written by `save_frame` (or by hand, in the same format)."""
-    frame_dir = Path(frame_dir)
-    missing = [f for f in FILES if not (frame_dir / f).is_file()]
-    if missing:
-        raise BadFrame(f"frame folder {frame_dir} lacks {', '.join(missing)};"
-                       " write one with `inkl-grasp render --out DIR`")
-    rgb = np.asarray(Image.open(frame_dir / "rgb.png").convert("RGB"))
-    depth = np.load(frame_dir / "depth.npy")
-    instances = np.asarray(Image.open(frame_dir / "instances.png")).astype(np.int32) - 1
-    scene = json.loads((frame_dir / "scene.json").read_text())
-    if depth.shape != rgb.shape[:2] or instances.shape != rgb.shape[:2]:
-        raise BadFrame(f"{frame_dir}: rgb {rgb.shape[:2]}, depth {depth.shape} and instances"
-                       f" {instances.shape} differ in size")
-    return LoadedFrame(rgb, depth.astype(np.float32), instances,
-                       np.asarray(scene["camera"]["K"], dtype=np.float64), scene)

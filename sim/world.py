@@ -15,6 +15,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from scenes.categories.mug import HANDLE_PART
+from scenes.errors import UserError
 from scenes.instance import ObjectInstance, Primitive
 from scenes.layout import Placement
 from scenes.registry import make_instance
@@ -33,6 +34,13 @@ TABLE_GEOM = "table"
 FLOOR_Z = -0.75
 """The floor under the table: where picked objects are parked and dropped ones land."""
 VISUAL_GROUP, COLLISION_GROUP = 2, 3
+OVERLAP_TOLERANCE_M = 0.001
+"""Objects whose collision shapes interpenetrate deeper than this where they are placed
+overlap: physics would push them apart before the first frame."""
+
+
+class PlacementOverlap(UserError, ValueError):
+    """Two objects placed where they overlap (a scene file's placements, say)."""
 
 
 @dataclass(frozen=True)
@@ -143,9 +151,19 @@ class World:
                         obj.handle_geom_ids.append(g)
         world = cls(model, data, objects, config)
         world.home()
+        world.check_no_overlap()
         if settle:
             world.settle()
         return world
+
+    @classmethod
+    def from_scene_file(cls, path, seed: int, config: WorldConfig = WorldConfig()) -> World:
+        """The world of a scene file (`scenes.scene_file`); ``seed`` places unplaced objects."""
+        from scenes.scene_file import load_scene_file, scene_placements
+
+        specs = load_scene_file(path)
+        return cls.build(scene_placements(specs, seed), config,
+                         instances=[s.instance for s in specs])
 
     @staticmethod
     def _spec(placements, instances, config: WorldConfig) -> mujoco.MjSpec:
@@ -195,6 +213,19 @@ class World:
         self.data.ctrl[:7] = HOME_QPOS
         self.data.ctrl[7] = MAX_FINGER_OPENING_M
         mujoco.mj_forward(self.model, self.data)
+
+    def check_no_overlap(self) -> None:
+        """Raises `PlacementOverlap` naming two objects whose collision shapes interpenetrate
+        (contacts of the last forward pass)."""
+        body_object = {o.body_id: o for o in self.objects}
+        for c in self.data.contact[:self.data.ncon]:
+            a = body_object.get(int(self.model.geom_bodyid[c.geom1]))
+            b = body_object.get(int(self.model.geom_bodyid[c.geom2]))
+            if a is not None and b is not None and a is not b and c.dist < -OVERLAP_TOLERANCE_M:
+                a, b = sorted((a, b), key=lambda o: o.id)
+                raise PlacementOverlap(
+                    f"objects {a.id} ({a.category}) and {b.id} ({b.category}) overlap where"
+                    f" they are placed ({-c.dist * 1000:.0f} mm deep); move them apart")
 
     def settle(self, max_s: float | None = None) -> float:
         """Steps physics until the objects rest (or ``max_s``); returns the simulated time."""

@@ -31,9 +31,14 @@ class Pick(SceneArgs):
 
         from grasping.episode import Episode, EpisodeReport, OracleEstimator
         from perception.estimators import load_estimator
-        from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
+        from scenes.files import (
+            atomic_write,
+            atomic_write_text,
+            check_writable_dir,
+            ensure_writable_dir,
+        )
 
-        ensure_writable_dir(self.out)
+        check_writable_dir(self.out)  # before the work; created when results are ready
         world = self.build_world()
         estimator = (OracleEstimator(world) if self.estimator == "oracle"
                      else load_estimator(self.estimator, self.checkpoint))
@@ -49,6 +54,7 @@ class Pick(SceneArgs):
         results = episode.run()
         episode.close()
         report = EpisodeReport(self.seed, self.estimator, results).to_json()
+        ensure_writable_dir(self.out)
         atomic_write_text(self.out / "report.json", json.dumps(report, indent=1))
         if self.video and episode.frames:
             import imageio.v2 as imageio

@@ -7,15 +7,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from scenes.errors import UserError
+
+
+class NothingEstimated(UserError):
+    """A frame none of whose objects could be estimated."""
+
 
 @dataclass
 class Estimate:
     """Estimate the pose and size of every object of a rendered frame."""
 
     frame: Path
-    """Frame folder written by `inkl-grasp render`."""
+    """Frame folder written by `inkl-grasp render` (its files are checked first)."""
     out: Path
-    """Output JSON file."""
+    """Output JSON file (not written when no object could be estimated)."""
     estimator: Literal["inkl-pose", "inkl-pose-network", "geometric"] = "inkl-pose"
     """Learned INKL-Pose (with the table refinement), the network alone, or the geometric
     baseline."""
@@ -25,31 +31,45 @@ class Estimate:
     def run(self) -> None:
         import json
 
-        import numpy as np
-
         from perception.estimators import load_estimator
-        from perception.types import Detection
-        from scenes.files import atomic_write_text
-        from sim.frame_files import load_frame
+        from perception.frames import read_frame_folder
+        from scenes.files import atomic_write_text, check_writable_file, ensure_writable_dir
 
-        frame = load_frame(self.frame)
-        objects = frame.scene["objects"]
-        detections = [Detection(frame.instances == o["id"], o["category"]) for o in objects]
+        check_writable_file(self.out)
+        frame = read_frame_folder(self.frame)
+        objects = frame.objects
         est = load_estimator(self.estimator, self.checkpoint)
         start = time.perf_counter()
-        estimates = est.estimate(frame.rgb, frame.depth, frame.K, detections)
+        estimates = est.estimate(frame.rgb, frame.depth, frame.K, frame.detections())
         seconds = time.perf_counter() - start
+        if not any(e.valid for e in estimates):
+            reasons = "; ".join(f"{o['id']}: {e.reason}"
+                                for o, e in zip(objects, estimates, strict=True))
+            raise NothingEstimated(f"none of the {len(objects)} objects of {self.frame} could"
+                                   f" be estimated ({reasons or 'the frame lists no objects'})")
         record = {"estimator": self.estimator,
                   "checkpoint": str(getattr(est, "checkpoint", None) or ""),
                   "estimates": [{"object_id": o["id"], **e.to_json()}
                                 for o, e in zip(objects, estimates, strict=True)]}
-        self.out.parent.mkdir(parents=True, exist_ok=True)
+        ensure_writable_dir(self.out.parent)
         atomic_write_text(self.out, json.dumps(record, indent=1))
         valid = sum(e.valid for e in estimates)
         print(f"{valid}/{len(estimates)} objects estimated in {seconds * 1000:.0f} ms"
               f" -> {self.out}")
         for o, e in zip(objects, estimates, strict=True):
-            t_err = np.linalg.norm(np.asarray(o["t_cam"]) - e.t) * 100 if e.valid else np.nan
             refined = f" ({e.refinement})" if e.refinement else ""
             print(f"  {o['id']}: {o['category']:7s} {'ok' if e.valid else e.reason}{refined}"
-                  f"  |t - t_gt| = {t_err:.1f} cm")
+                  + _distance_to_truth(o, e))
+
+
+def _distance_to_truth(obj: dict, estimate) -> str:
+    """"  |t - t_gt| = 1.2 cm" where the frame carries ground truth (rendered frames do)."""
+    import numpy as np
+
+    try:
+        truth = np.asarray(obj.get("t_cam"), dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        return ""
+    if not estimate.valid or not np.all(np.isfinite(truth)):
+        return ""
+    return f"  |t - t_gt| = {np.linalg.norm(truth - estimate.t) * 100:.1f} cm"

@@ -27,10 +27,11 @@ class EvalPose:
 
         from perception.estimators import load_estimator
         from perception.evaluate import evaluate, report
-        from scenes.files import atomic_write_text
+        from scenes.files import atomic_write_text, check_writable_file
 
         if self.frames < 1:
             raise UserError(f"--frames must be at least 1, got {self.frames}")
+        check_writable_file(self.out)
         est = load_estimator("inkl-pose", self.checkpoint)
         summary = evaluate(est, self.frames, self.split)
         summary["checkpoint"] = str(est.checkpoint)

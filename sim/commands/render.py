@@ -21,13 +21,13 @@ class Render(SceneArgs):
     def run(self) -> None:
         import numpy as np
 
-        from scenes.files import ensure_writable_dir
+        from scenes.files import check_writable_dir
         from sim.depth_noise import add_depth_noise
         from sim.frame_files import save_frame
         from sim.preview import save_preview
         from sim.render import FrameRenderer
 
-        ensure_writable_dir(self.out)
+        check_writable_dir(self.out)  # before the work; created when the frame is saved
         start = time.perf_counter()
         world = self.build_world()
         with FrameRenderer(world) as renderer:

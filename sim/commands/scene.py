@@ -32,11 +32,7 @@ class SceneArgs:
         from sim.world import World
 
         if self.scene is not None:
-            from scenes.scene_file import load_scene_file, scene_placements
-
-            specs = load_scene_file(self.scene)
-            return World.build(scene_placements(specs, self.seed),
-                               instances=[s.instance for s in specs])
+            return World.from_scene_file(self.scene, self.seed)
         placements = sample_layout(self.seed, self.objects, parse_categories(self.categories),
                                    self.split)
         return World.build(placements)

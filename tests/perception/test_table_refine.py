@@ -86,7 +86,7 @@ def test_a_lying_can_is_laid_flat_one_radius_above_the_table():
 
 
 def test_invalid_estimates_pass_through():
-    bad = invalid_estimate("mug", 0.5, "empty mask")
+    bad = invalid_estimate("mug", "empty mask")
     assert refine_estimate(bad, np.zeros((0, 3)), TABLE, CONFIG) is bad
 
 

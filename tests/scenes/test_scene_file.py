@@ -106,6 +106,11 @@ def test_non_watertight_mesh_without_collision_says_what_to_do(tmp_path):
     ({"category": "can", "visual": "box.stl", "mass_kg": 0.2, "scale": 100},
      "'visual': the transformed mesh .* larger than the table"),
     ({"category": "can", "visual": "garbage.stl", "mass_kg": 0.2}, "'visual': cannot read"),
+    ({"category": "mug", "instance_seed": 2000003, "placement": {"x": 5.0, "y": 0.0}},
+     r"'placement': \(5, 0\) m is outside the pick area"),
+    ({"category": "mug", "instance_seed": 2000003,
+      "placement": {"x": 0.5, "y": 0.0, "yaw": float("nan")}},
+     "'placement.yaw': must be a finite number, got nan"),
 ])
 def test_bad_entries_name_the_object_and_field(tmp_path, capsys, entry, message):
     trimesh.creation.box(extents=[0.05, 0.1, 0.05]).export(tmp_path / "box.stl")
@@ -117,6 +122,25 @@ def test_bad_entries_name_the_object_and_field(tmp_path, capsys, entry, message)
     import re
 
     assert re.search(message, err), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_two_objects_at_one_placement_are_refused(tmp_path, capsys):
+    here = {"x": 0.5, "y": 0.05, "yaw": 0.0}
+    scene = _write_scene(tmp_path, [{"category": "can", "instance_seed": 2000000 + k,
+                                     "placement": here} for k in range(2)])
+    assert main(["pick", "--scene", str(scene), "--out", str(tmp_path / "out")]) == 2
+    assert "objects 0 (can) and 1 (can) overlap where they are placed" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_object_limit_is_the_one_of_objects(tmp_path, capsys):
+    from scenes.layout import MAX_OBJECTS
+
+    scene = _write_scene(tmp_path, [{"category": "can", "instance_seed": 2000000 + k}
+                                    for k in range(MAX_OBJECTS + 1)])
+    assert main(["render", "--scene", str(scene), "--out", str(tmp_path / "out")]) == 2
+    assert f"at most {MAX_OBJECTS} fit" in capsys.readouterr().err
 
 
 def test_the_viewer_opens_a_scene_file(mesh_scene):
