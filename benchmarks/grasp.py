@@ -22,6 +22,7 @@ from collections import defaultdict  # noqa: E402
 import numpy as np  # noqa: E402
 
 from scenes.instance import CATEGORIES  # noqa: E402
+from sim.commands.scene import WorldFlags  # noqa: E402
 
 
 def make_estimator(name: str, world, checkpoint=None):
@@ -34,18 +35,19 @@ def make_estimator(name: str, world, checkpoint=None):
     return load_estimator(name, checkpoint)
 
 
-def run_scene(seed: int, n_objects: int, categories, estimator_name: str, cache: dict):
+def run_scene(seed: int, n_objects: int, categories, estimator_name: str, cache: dict,
+              flags: WorldFlags = WorldFlags()):
     from grasping.episode import Episode
     from scenes.layout import sample_layout
     from sim.world import World
 
-    world = World.build(sample_layout(seed, n_objects, categories))
+    world = World.build(sample_layout(seed, n_objects, categories), flags.world_config(seed))
     if estimator_name == "oracle" or estimator_name not in cache:
         cache[estimator_name] = make_estimator(estimator_name, world)
     estimator = cache[estimator_name]
     if estimator_name == "oracle":
         estimator.world = world
-    episode = Episode(world, estimator)
+    episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed)
     start_sim, start = world.data.time, time.perf_counter()
     results = episode.run()
     episode.close()
@@ -70,16 +72,22 @@ def main() -> None:
                         help="single-object scene seeds start here (e.g. 20: seeds no tuning saw)")
     parser.add_argument("--clutter-scenes", type=int, default=10)
     parser.add_argument("--categories", default=",".join(CATEGORIES))
+    parser.add_argument("--no-textures", action="store_true", help="flat-coloured world")
+    parser.add_argument("--no-depth-noise", action="store_true",
+                        help="perfect images (no depth noise, no RGB sensor model)")
     args = parser.parse_args()
     cats = args.categories.split(",")
     cache: dict = {}
-    print("# Grasp benchmark (test-split instances; success per DESIGN.md)\n")
+    flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
+    world = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
+                       ("sensor noise" if flags.depth_noise else "perfect images (easier world)")])
+    print(f"# Grasp benchmark (test-split instances; success per DESIGN.md; {world})\n")
     for name in args.estimators.split(","):
         per_cat, reasons, walls = defaultdict(list), defaultdict(int), []
         sim_s = wall_s = 0.0
         for cat in cats:
             for seed in range(args.first_seed, args.first_seed + args.seeds):
-                results, s, w = run_scene(seed, 1, (cat,), name, cache)
+                results, s, w = run_scene(seed, 1, (cat,), name, cache, flags)
                 sim_s, wall_s = sim_s + s, wall_s + w
                 for r in results:
                     per_cat[cat].append(r.success)
@@ -93,7 +101,7 @@ def main() -> None:
             picked, objects, c_walls = 0, 0, []
             c_reasons = defaultdict(int)
             for k in range(args.clutter_scenes):
-                results, _, _ = run_scene(1000 + k, 4 + k % 2, None, name, cache)
+                results, _, _ = run_scene(1000 + k, 4 + k % 2, None, name, cache, flags)
                 picked += sum(r.success for r in results)
                 objects += len(results)
                 c_walls += [r.wall_s for r in results]

@@ -1,12 +1,14 @@
 """Pick-up episodes: perceive -> plan -> execute -> score, object after object.
 
-Perceive renders the default camera, takes detections from the instance
-masks, and asks the estimator (INKL-Pose by default; ``oracle`` reads the
-simulator's ground truth and is labelled as such; ``geometric`` is the
-baseline). Plan (`grasping.planner`), execute with the mink controller
-through pre-grasp, approach, close, lift and hold, and score by the success
-rule. A picked object is parked on the floor beside the table; a failed one
-stays where it ended. One object's failure never ends the episode.
+Perceive renders the default camera through the sensor model (depth noise,
+RGB exposure and noise; seeded by the episode's seed and the perception's
+count), takes detections from the instance masks, and asks the estimator
+(INKL-Pose by default; ``oracle`` reads the simulator's ground truth and is
+labelled as such; ``geometric`` is the baseline). Plan (`grasping.planner`),
+execute with the mink controller through pre-grasp, approach, close, lift
+and hold, and score by the success rule. A picked object is parked on the
+floor beside the table; a failed one stays where it ended. One object's
+failure never ends the episode.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from grasping.success import HoldMonitor, SuccessConfig, com_height
 from perception.types import Detection
 from sim.render import Frame, FrameRenderer
 from sim.robot import MAX_FINGER_OPENING_M
+from sim.sensor import SensorModel
 from sim.world import FLOOR_Z, World
 
 MIN_DETECTION_PX = 32
@@ -113,8 +116,11 @@ class Episode:
     """Runs the picks of one world; optional video and viewer hooks."""
 
     def __init__(self, world: World, estimator, config: EpisodeConfig = EpisodeConfig(),
-                 record_video: bool = False, on_tick=None, on_plan=None):
+                 record_video: bool = False, on_tick=None, on_plan=None,
+                 sensor: SensorModel | None = SensorModel(), seed: int = 0):
         self.world, self.estimator, self.config = world, estimator, config
+        self.sensor, self.seed = sensor, seed
+        self.perceptions = 0
         self.controller = ArmController(world, config.controller)
         self.renderer = FrameRenderer(world)
         self.frames: list[np.ndarray] = []
@@ -144,6 +150,10 @@ class Episode:
     # -- perception ---------------------------------------------------------------------
     def perceive(self) -> tuple[dict[int, ObjectBelief], dict[int, dict]]:
         frame = self.renderer.render()
+        if self.sensor is not None:
+            rng = np.random.default_rng([self.seed, self.perceptions, 0x5E45])
+            frame = self.sensor.apply(frame, rng)
+        self.perceptions += 1
         self.last_frame = frame
         ids = [o.id for o in self.world.objects
                if o.id not in self.parked and frame.mask(o.id).sum() >= MIN_DETECTION_PX]
@@ -277,7 +287,9 @@ class EpisodeReport:
     seed: int
     estimator: str
     picks: list[PickResult] = field(default_factory=list)
+    world: dict = field(default_factory=dict)
+    """How the world looked and was sensed (``{"textures": bool, "sensor": bool}``)."""
 
     def to_json(self) -> dict:
-        return {"seed": self.seed, "estimator": self.estimator,
+        return {"seed": self.seed, "estimator": self.estimator, "world": self.world,
                 "picks": [p.to_json() for p in self.picks], "summary": summary(self.picks)}

@@ -29,8 +29,9 @@ from perception.estimators import load_estimator
 from scenes.instance import parse_categories
 from scenes.layout import MAX_OBJECTS, sample_layout
 from sim.preview import colourise_depth, colourise_instances
+from sim.sensor import SensorModel
 from sim.viewer import GT_COLOR, PRED_COLOR, SceneView, nocs_error_colours
-from sim.world import World
+from sim.world import World, WorldConfig
 
 ESTIMATORS = ("inkl-pose", "inkl-pose-network", "oracle", "geometric")
 
@@ -51,6 +52,13 @@ class LiveConfig:
     """First scene's object count."""
     scene: str | None = None
     """A scene file for the first scene (instead of seed and objects)."""
+    textures: bool = True
+    """Textured objects, tables and floors (off: flat colours)."""
+    sensor: bool = True
+    """Perceive through the sensor models (depth noise, RGB exposure and noise)."""
+
+    def world_config(self, seed: int) -> WorldConfig:
+        return WorldConfig(textures=self.textures, look_seed=seed)
 
 
 class LiveApp:
@@ -61,9 +69,12 @@ class LiveApp:
         self.checkpoint = checkpoint
         # The first world before the server: a bad scene file fails before anything listens.
         if config.scene is not None:
-            self.world = World.from_scene_file(config.scene, config.seed)
+            self.world = World.from_scene_file(config.scene, config.seed,
+                                               config.world_config(config.seed))
         else:
-            self.world = World.build(sample_layout(config.seed, config.objects))
+            self.world = World.build(sample_layout(config.seed, config.objects),
+                                     config.world_config(config.seed))
+        self.scene_seed = config.seed
         self.server = viser.ViserServer(host=config.host, port=config.port, verbose=False)
         self.server.gui.configure_theme(dark_mode=False)
         self.actions: queue.Queue = queue.Queue()
@@ -150,7 +161,8 @@ class LiveApp:
         self.set_status("building the scene...")
         if self.episode is not None:
             self.episode.close()
-        self.world = World.build(sample_layout(seed, n, cats))
+        self.world = World.build(sample_layout(seed, n, cats), self.config.world_config(seed))
+        self.scene_seed = seed
         self.view.set_world(self.world)
         self.counters = {"attempted": 0, "succeeded": 0}
         self._new_episode()
@@ -171,6 +183,8 @@ class LiveApp:
             self.estimator_in.value = "geometric"
             estimator, note = self._estimator(), f"inkl-pose unavailable ({err}); using geometric"
         self.episode = Episode(self.world, estimator, on_tick=self._tick,
+                               sensor=SensorModel() if self.config.sensor else None,
+                               seed=self.scene_seed,
                                on_plan=self._show_plan)
         self.set_status(note)
 

@@ -52,7 +52,9 @@ class GenConfig:
     crop_size: int = 64
     """Side (px) of the square RGB crop stored per object."""
     depth_noise: bool = True
-    """Apply the depth-sensor noise model."""
+    """Apply the sensor models (depth noise, RGB exposure and noise)."""
+    textures: bool = True
+    """Textured objects, tables and floors (off: flat colours)."""
     min_points: int = 64
     """Objects with fewer valid depth pixels (mostly hidden) are left out of the data."""
 
@@ -93,7 +95,7 @@ def generate(config: GenConfig, out: str | Path, progress: bool = True) -> list[
         last = min(first + config.frames_per_shard, config.frames)
         for frame, world, view in iter_frames(config.split, range(first, last),
                                               config.views_per_scene, config.max_objects,
-                                              config.depth_noise):
+                                              config.depth_noise, config.textures):
             samples += _collect(rows, world, view, frame, config,
                                 np.random.default_rng(frame_seed(config.split, frame) + 1))
             bar.update(1)
@@ -106,34 +108,37 @@ def generate(config: GenConfig, out: str | Path, progress: bool = True) -> list[
 
 
 def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects: int = 6,
-                depth_noise: bool = True):
+                sensor: bool = True, textures: bool = True):
     """Yields (frame index, world, rendered view) for each frame of ``frames``.
 
-    Frames are grouped by ``views_per_scene``: a scene is built (and its lights
-    and table colour drawn) at the first frame of each group and seen from a
-    random viewpoint per frame. Everything follows from the frame indices.
+    Frames are grouped by ``views_per_scene``: a scene is built (its look:
+    table and floor materials, lights, a table tint) at the first frame of
+    each group and seen from a random viewpoint per frame, through the sensor
+    models when ``sensor``. Everything follows from the frame indices.
     """
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
     from sim.camera import random_viewpoint
-    from sim.depth_noise import add_depth_noise
     from sim.render import FrameRenderer
-    from sim.world import World
+    from sim.sensor import SensorModel
+    from sim.world import World, WorldConfig
 
+    model = SensorModel() if sensor else None
     frame = frames.start
     while frame < frames.stop:
         rng = np.random.default_rng(frame_seed(split, frame))
         n_objects = int(rng.integers(1, max_objects + 1))
-        world = World.build(sample_layout(frame_seed(split, frame) % (1 << 30), n_objects,
-                                          split=split))
+        seed = frame_seed(split, frame)
+        world = World.build(sample_layout(seed % (1 << 30), n_objects, split=split),
+                            WorldConfig(textures=textures, look_seed=seed))
         world.randomize_appearance(rng)
         with FrameRenderer(world) as renderer:
             for _ in range(min(views_per_scene, frames.stop - frame)):
                 world.set_camera(random_viewpoint(rng))
                 view = renderer.render()
-                if depth_noise:
-                    view.depth = add_depth_noise(view.depth, rng)
+                if model is not None:
+                    view = model.apply(view, rng)
                 yield frame, world, view
                 frame += 1
 

@@ -27,11 +27,12 @@ def frame_detections(world, view) -> tuple[list, list[Detection]]:
 
 
 def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
-             progress: bool = True) -> dict:
+             progress: bool = True, sensor: bool = True, textures: bool = True) -> dict:
     """Metrics JSON of DESIGN.md for ``estimator`` on ``frames`` rendered frames.
 
     Objects with fewer than ``min_points`` valid depth pixels (hidden by others)
-    are left out, as in the training data.
+    are left out, as in the training data. ``sensor`` and ``textures`` choose the
+    world (both on: the one users see); the summary's ``world`` says which.
     """
     from perception.baseline import GeometricBaseline
     from perception.data import iter_frames
@@ -43,8 +44,9 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
     split_network = table is not None and table.enabled
     invalid = 0
     start = time.perf_counter()
-    for _, world, view in tqdm(iter_frames(split, range(frames)), total=frames, unit="frame",
-                               disable=not progress, desc=f"eval-pose {split}"):
+    views = iter_frames(split, range(frames), sensor=sensor, textures=textures)
+    for _, world, view in tqdm(views, total=frames, unit="frame", disable=not progress,
+                               desc=f"eval-pose {split}"):
         objects, dets = frame_detections(world, view)
         keep = [i for i, o in enumerate(objects)
                 if int((view.mask(o.id) & (view.depth > 0)).sum()) >= min_points]
@@ -79,6 +81,7 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
     summary = summarise(results["model"])
     summary.update(estimator=getattr(estimator, "name", type(estimator).__name__),
                    split=split, frames=frames, invalid_estimates=invalid,
+                   world={"textures": textures, "sensor": sensor},
                    baseline=summarise(results["baseline"]),
                    **({"network_only": summarise(results["network"])} if split_network else {}),
                    oracle={"note": ORACLE_NOTE, **summarise(results["oracle"])["mean"]},
@@ -92,7 +95,11 @@ def report(summary: dict, checkpoint: str | Path | None) -> str:
                        if k in ("iou75", "5deg2cm"))
     network = summary.get("network_only")
     refined = " + table refinement" if network else ""
+    world = summary.get("world", {})
+    looks = ", ".join([("textured" if world.get("textures", True) else "flat colours"),
+                       ("sensor noise" if world.get("sensor", True) else "perfect images")])
     return "\n\n".join([
+        f"World: {looks}; {summary['n_objects']} objects of the {summary['split']} split.",
         markdown_table(summary, f"{summary['estimator']}{refined} ({checkpoint})"),
         *([markdown_table(network, "the network alone (same forward pass, before the table"
                                    " refinement)")] if network else []),

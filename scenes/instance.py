@@ -19,6 +19,8 @@ if TYPE_CHECKING:
     # names from here, and importing trimesh costs it 0.5 s of its 2 s load budget.
     import trimesh
 
+    from scenes.uv import FaceUV
+
 CATEGORIES = ("bottle", "bowl", "camera", "can", "laptop", "mug")
 """The six NOCS categories, in NOCS order: the index is the category id."""
 SYMMETRIC_CATEGORIES = frozenset({"bottle", "bowl", "can"})
@@ -68,12 +70,25 @@ class Primitive:
 
 
 @dataclass(frozen=True)
+class PartTexture:
+    """An image mapped onto a part through per-face-corner UVs (`scenes.uv`)."""
+
+    image: np.ndarray = field(compare=False)
+    """(H, W, 3) uint8, row 0 at the top (v = 1)."""
+    uv: FaceUV = field(compare=False)
+    """Texture coordinates of the part's mesh faces."""
+
+
+@dataclass(frozen=True)
 class Part:
-    """A named watertight visual mesh (the mug's ``handle`` is one)."""
+    """A named visual mesh (the mug's ``handle`` is one), watertight for procedural objects."""
 
     name: str
     mesh: trimesh.Trimesh
     rgba: tuple[float, float, float, float]
+    """Flat colour: used where textures are off, and under a texture's missing texels."""
+    texture: PartTexture | None = None
+    """The part's texture, or None for the flat colour."""
 
 
 @dataclass(frozen=True)
@@ -133,7 +148,7 @@ def centred(category: str, seed: int, parts: list[Part], collision: list[Primiti
     for p in parts:
         mesh = p.mesh.copy()
         mesh.apply_translation(-centre)
-        moved_parts.append(Part(p.name, mesh, p.rgba))
+        moved_parts.append(Part(p.name, mesh, p.rgba, p.texture))
     moved_prims = [Primitive(c.kind, c.size, tuple(np.asarray(c.pos) - centre), c.quat,
                              c.vertices) for c in collision]
     return ObjectInstance(category, seed, tuple(moved_parts), tuple(moved_prims), **kwargs)

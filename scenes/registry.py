@@ -28,6 +28,8 @@ def generators() -> dict[str, Generator]:
 
 @functools.lru_cache(maxsize=256)
 def make_instance(category: str, seed: int) -> ObjectInstance:
-    """The instance of ``category`` drawn from ``seed`` (deterministic; memoised, so treat its
-    meshes as read-only)."""
-    return generators()[check_category(category)](int(seed))
+    """The instance of ``category`` drawn from ``seed``, textured (deterministic; memoised, so
+    treat its meshes and images as read-only). The world decides whether the textures show."""
+    from scenes.textures import dress
+
+    return dress(generators()[check_category(category)](int(seed)))

@@ -46,12 +46,15 @@ def scene_record(world: World, frame: Frame) -> dict:
             "objects": objects}
 
 
-def save_frame(out_dir: str | Path, world: World, frame: Frame) -> Path:
-    """Writes the four frame files into ``out_dir``, each atomically."""
+def save_frame(out_dir: str | Path, world: World, frame: Frame, extra: dict | None = None
+               ) -> Path:
+    """Writes the four frame files into ``out_dir``, each atomically; ``extra`` keys join
+    scene.json (e.g. how the world looked and was sensed)."""
     out = ensure_writable_dir(out_dir)
     atomic_write(out / "rgb.png", lambda p: Image.fromarray(frame.rgb).save(p))
     atomic_write(out / "depth.npy", lambda p: np.save(p, frame.depth.astype(np.float32)))
     ids = (frame.instances + 1).astype(np.uint16)
     atomic_write(out / "instances.png", lambda p: Image.fromarray(ids).save(p))
-    atomic_write_text(out / "scene.json", json.dumps(scene_record(world, frame), indent=1))
+    record = {**scene_record(world, frame), **(extra or {})}
+    atomic_write_text(out / "scene.json", json.dumps(record, indent=1))
     return out

@@ -18,6 +18,7 @@ from scenes.categories.mug import HANDLE_PART
 from scenes.errors import UserError
 from scenes.instance import ObjectInstance, Primitive
 from scenes.layout import Placement
+from scenes.looks import scene_look
 from scenes.registry import make_instance
 from sim.camera import CameraConfig, look_at, mujoco_camera_rotation, opencv_pose_from_mujoco
 from sim.robot import (
@@ -64,6 +65,11 @@ class WorldConfig:
     """Cast shadows: ~5x slower RGB on this machine's software renderer."""
     robot: bool = True
     """Include the Panda; object-only worlds check instances fast."""
+    textures: bool = True
+    """Textured objects, table and floor, and the look's lights (off: one flat colour each and
+    fixed lights, the world before textures)."""
+    look_seed: int = 0
+    """Seed of the table and floor materials and the lights (`scenes.looks`)."""
     camera: CameraConfig = CameraConfig()
     gripper: GripperConfig = GripperConfig()
 
@@ -182,17 +188,28 @@ class World:
             light.castshadow = config.shadows
         world = spec.worldbody
         hx, hy, hz = config.table_half_extents
-        spec.add_material(name="table", rgba=[0.62, 0.56, 0.5, 1.0], specular=0.1)
-        spec.add_material(name="floor", rgba=[0.25, 0.27, 0.3, 1.0])
+        look = scene_look(config.look_seed) if config.textures else None
+        if look is None:
+            spec.add_material(name="table", rgba=[0.62, 0.56, 0.5, 1.0], specular=0.1)
+            spec.add_material(name="floor", rgba=[0.25, 0.27, 0.3, 1.0])
+        else:
+            _add_textured_material(spec, "table", look.table_image, specular=0.1,
+                                   texrepeat=[look.table_repeat] * 2)
+            _add_textured_material(spec, "floor", look.floor_image, texrepeat=[2.0, 2.0])
         world.add_geom(name=TABLE_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX,
                        size=[hx, hy, hz], pos=[config.table_center_x, 0.0, -hz],
                        material="table", friction=[0.8, 0.01, 0.001])
         world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
                        pos=[0, 0, FLOOR_Z], material="floor")
-        for k, (pos, direction) in enumerate([((1.2, -0.8, 2.0), (-0.4, 0.3, -1.0)),
-                                              ((-0.5, 1.0, 1.8), (0.4, -0.4, -1.0))]):
+        keys = [((-0.4, 0.3, -1.0), 0.4), ((0.4, -0.4, -1.0), 0.4)]
+        if look is not None:
+            keys = [(light.direction, light.diffuse) for light in look.lights]
+            spec.visual.headlight.diffuse = [look.headlight_diffuse] * 3
+            spec.visual.headlight.ambient = [look.headlight_ambient] * 3
+        for k, (pos, (direction, diffuse)) in enumerate(zip([(1.2, -0.8, 2.0), (-0.5, 1.0, 1.8)],
+                                                            keys, strict=True)):
             world.add_light(name=f"key_{k}", pos=pos, dir=direction, castshadow=config.shadows,
-                            diffuse=[0.4, 0.4, 0.4], specular=[0.2, 0.2, 0.2],
+                            diffuse=[diffuse] * 3, specular=[0.2, 0.2, 0.2],
                             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
         cam = config.camera
         T = look_at(cam.eye, cam.target)
@@ -294,11 +311,17 @@ def _add_object(spec: mujoco.MjSpec, i: int, placement: Placement, inst: ObjectI
         collision_density = 0.0
     for part in inst.parts:
         name = f"object_{i}_{part.name}"
-        spec.add_mesh(name=name, uservert=part.mesh.vertices.astype(np.float32).ravel(),
-                      userface=part.mesh.faces.astype(np.int32).ravel(),
-                      inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_EXACT)
-        spec.add_material(name=name, rgba=list(part.rgba), shininess=inst.shininess,
-                          specular=0.3 * inst.shininess)
+        mesh = spec.add_mesh(name=name, uservert=part.mesh.vertices.astype(np.float32).ravel(),
+                             userface=part.mesh.faces.astype(np.int32).ravel(),
+                             inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_EXACT)
+        if config.textures and part.texture is not None:
+            mesh.usertexcoord = part.texture.uv.uv.astype(np.float32).ravel()
+            mesh.userfacetexcoord = part.texture.uv.face_uv.astype(np.int32).ravel()
+            _add_textured_material(spec, name, part.texture.image, shininess=inst.shininess,
+                                   specular=0.3 * inst.shininess)
+        else:
+            spec.add_material(name=name, rgba=list(part.rgba), shininess=inst.shininess,
+                              specular=0.3 * inst.shininess)
         body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, material=name,
                       contype=0, conaffinity=0, group=VISUAL_GROUP, density=visual_density)
     for k, prim in enumerate(inst.collision):
@@ -308,6 +331,18 @@ def _add_object(spec: mujoco.MjSpec, i: int, placement: Placement, inst: ObjectI
         body.add_geom(name=name, **_primitive_geom(prim, name),
                       group=COLLISION_GROUP, density=collision_density, condim=4,
                       friction=[inst.friction, 0.01, 0.001], rgba=[0.8, 0.2, 0.2, 0.4])
+
+
+def _add_textured_material(spec: mujoco.MjSpec, name: str, image: np.ndarray, **material
+                           ) -> None:
+    """A material called ``name`` showing ``image`` (H, W, 3) uint8 through UVs."""
+    height, width = image.shape[:2]
+    texture = spec.add_texture(name=name, type=mujoco.mjtTexture.mjTEXTURE_2D, width=width,
+                               height=height, nchannel=3)
+    # MuJoCo's texture rows run bottom-up (v = 0 first); images are stored top-down.
+    texture.data = np.ascontiguousarray(image[::-1]).tobytes()
+    mat = spec.add_material(name=name, rgba=[1.0, 1.0, 1.0, 1.0], **material)
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
 
 
 def _piece_volume(prim: Primitive) -> float:

@@ -48,12 +48,14 @@ class Pick(SceneArgs):
 
             recorder = EpisodeRecorder(world)
         episode = Episode(world, estimator, record_video=self.video,
-                          on_tick=recorder.tick if recorder else None)
+                          on_tick=recorder.tick if recorder else None, sensor=self.sensor(),
+                          seed=self.seed)
         if recorder:
             recorder.attach(episode)
         results = episode.run()
         episode.close()
-        report = EpisodeReport(self.seed, self.estimator, results).to_json()
+        report = EpisodeReport(self.seed, self.estimator, results,
+                               self.world_record()).to_json()
         ensure_writable_dir(self.out)
         atomic_write_text(self.out / "report.json", json.dumps(report, indent=1))
         if self.video and episode.frames:
@@ -65,7 +67,9 @@ class Pick(SceneArgs):
         if recorder:
             recorder.save(self.record)
         label = " (ground-truth poses)" if self.estimator == "oracle" else ""
-        print(f"seed {self.seed}, estimator {self.estimator}{label}:")
+        world = ", ".join([("textured" if self.textures else "flat colours"),
+                           ("sensor noise" if self.depth_noise else "perfect images")])
+        print(f"seed {self.seed}, estimator {self.estimator}{label} ({world}):")
         print("| object | category | result | grasp | clean | wall s |")
         print("|---|---|---|---|---|---|")
         for r in results:

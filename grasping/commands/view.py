@@ -6,9 +6,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from sim.commands.scene import WorldFlags
+
 
 @dataclass
-class View:
+class View(WorldFlags):
     """Serve the live pick-up in viser's web viewer (prints the URL)."""
 
     port: int = 8080
@@ -29,7 +31,8 @@ class View:
 
         app = LiveApp(LiveConfig(host=self.host, port=self.port, seed=self.seed,
                                  objects=self.objects,
-                                 scene=str(self.scene) if self.scene else None),
+                                 scene=str(self.scene) if self.scene else None,
+                                 textures=self.textures, sensor=self.depth_noise),
                       self.checkpoint)
         print(f"inkl-grasp viewer at {app.url()}  (Ctrl-C stops it)", flush=True)
         try:

@@ -7,10 +7,11 @@ from pathlib import Path
 
 from scenes.errors import UserError
 from scenes.splits import Split
+from sim.commands.scene import WorldFlags
 
 
 @dataclass
-class EvalPose:
+class EvalPose(WorldFlags):
     """NOCS metrics of the estimator, the geometric baseline and an oracle on rendered frames."""
 
     out: Path
@@ -33,7 +34,8 @@ class EvalPose:
             raise UserError(f"--frames must be at least 1, got {self.frames}")
         check_writable_file(self.out)
         est = load_estimator("inkl-pose", self.checkpoint)
-        summary = evaluate(est, self.frames, self.split)
+        summary = evaluate(est, self.frames, self.split, sensor=self.depth_noise,
+                           textures=self.textures)
         summary["checkpoint"] = str(est.checkpoint)
         self.out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.out, json.dumps(summary, indent=1))

@@ -8,10 +8,11 @@ from pathlib import Path
 
 from scenes.errors import UserError
 from scenes.splits import Split
+from sim.commands.scene import WorldFlags
 
 
 @dataclass
-class GenData:
+class GenData(WorldFlags):
     """Render per-object training samples into compressed, resumable shards."""
 
     out: Path
@@ -24,8 +25,6 @@ class GenData:
     """Camera viewpoints per built scene."""
     crop_size: int = 64
     """Side (px) of the RGB crop stored per object (the paper preset uses 224)."""
-    depth_noise: bool = True
-    """Apply the depth-sensor noise model."""
 
     def run(self) -> None:
         from perception.data import GenConfig, generate
@@ -35,7 +34,7 @@ class GenData:
         start = time.perf_counter()
         config = GenConfig(split=self.split, frames=self.frames,
                            views_per_scene=self.views_per_scene, crop_size=self.crop_size,
-                           depth_noise=self.depth_noise)
+                           depth_noise=self.depth_noise, textures=self.textures)
         shards = generate(config, self.out)
         print(f"{len(shards)} shards of {self.split} data in {self.out}"
               f" ({time.perf_counter() - start:.0f} s)")

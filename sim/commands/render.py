@@ -15,14 +15,11 @@ class Render(SceneArgs):
 
     out: Path = Path("out/render")
     """Output folder."""
-    depth_noise: bool = False
-    """Add the seeded depth-sensor noise model to depth.npy."""
 
     def run(self) -> None:
         import numpy as np
 
         from scenes.files import check_writable_dir
-        from sim.depth_noise import add_depth_noise
         from sim.frame_files import save_frame
         from sim.preview import save_preview
         from sim.render import FrameRenderer
@@ -32,10 +29,14 @@ class Render(SceneArgs):
         world = self.build_world()
         with FrameRenderer(world) as renderer:
             frame = renderer.render()
-        if self.depth_noise:
-            frame.depth = add_depth_noise(frame.depth, np.random.default_rng(self.seed))
-        save_frame(self.out, world, frame)
+        sensor = self.sensor()
+        if sensor is not None:
+            frame = sensor.apply(frame, np.random.default_rng(self.seed))
+        save_frame(self.out, world, frame, extra={"world": self.world_record()})
         save_preview(self.out / "preview.png", frame)
         names = ", ".join(f"{o.id}:{o.category}" for o in world.objects)
-        print(f"rendered seed {self.seed} ({names}) in {time.perf_counter() - start:.1f} s"
+        look = "textured" if self.textures else "flat colours"
+        sensed = "sensor noise" if sensor else "perfect images"
+        print(f"rendered seed {self.seed} ({names}; {look}, {sensed}) in"
+              f" {time.perf_counter() - start:.1f} s"
               f" -> {self.out}/{{rgb.png,depth.npy,instances.png,scene.json,preview.png}}")

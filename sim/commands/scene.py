@@ -1,5 +1,6 @@
-"""The scene flags every command that builds a world takes: seed, objects, categories, split,
-scene file."""
+"""The flags every command that builds a world takes: how the world looks and is sensed
+(`WorldFlags`), and which scene it holds (`SceneArgs`: seed, objects, categories, split,
+scene file)."""
 
 from __future__ import annotations
 
@@ -9,12 +10,41 @@ from pathlib import Path
 from scenes.splits import Split
 
 
+@dataclass(kw_only=True)  # keyword-only: commands add required fields after these
+class WorldFlags:
+    """How the world looks and how the camera senses it (on by default: the world users see)."""
+
+    textures: bool = True
+    """Textured objects, tables and floors and varied lights (--no-textures: one flat colour
+    each and fixed lights)."""
+    depth_noise: bool = True
+    """The sensor models: depth noise and RGB exposure, white balance, blur and noise
+    (--no-depth-noise: perfect images)."""
+
+    def world_config(self, look_seed: int):
+        """The `sim.world.WorldConfig` of these flags; ``look_seed`` draws table, floor and
+        lights."""
+        from sim.world import WorldConfig
+
+        return WorldConfig(textures=self.textures, look_seed=look_seed)
+
+    def sensor(self):
+        """The `sim.sensor.SensorModel`, or None for perfect images."""
+        from sim.sensor import SensorModel
+
+        return SensorModel() if self.depth_noise else None
+
+    def world_record(self) -> dict:
+        """What reports say of the world they were measured in."""
+        return {"textures": self.textures, "sensor": self.depth_noise}
+
+
 @dataclass
-class SceneArgs:
-    """Which scene to build."""
+class SceneArgs(WorldFlags):
+    """Which scene to build, and how it looks and is sensed."""
 
     seed: int = 0
-    """Scene seed: drives the layout, the instances drawn and anything else random."""
+    """Scene seed: drives the layout, the instances drawn, the look and anything else random."""
     objects: int = 5
     """Number of objects on the table (1-12)."""
     categories: str | None = None
@@ -31,8 +61,9 @@ class SceneArgs:
         from scenes.layout import sample_layout
         from sim.world import World
 
+        config = self.world_config(self.seed)
         if self.scene is not None:
-            return World.from_scene_file(self.scene, self.seed)
+            return World.from_scene_file(self.scene, self.seed, config)
         placements = sample_layout(self.seed, self.objects, parse_categories(self.categories),
                                    self.split)
-        return World.build(placements)
+        return World.build(placements, config)

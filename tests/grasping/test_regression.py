@@ -12,7 +12,7 @@ from grasping.episode import Episode, OracleEstimator
 from perception.estimators import load_estimator
 from scenes.instance import CATEGORIES
 from scenes.layout import sample_layout
-from sim.world import World
+from sim.world import World, WorldConfig
 
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
@@ -21,8 +21,9 @@ LEARNED_FLOOR = 10  # two below: estimates differ a little across CPUs, and phys
 
 
 def _run(seed: int, categories, estimator_for):
-    world = World.build(sample_layout(seed, 1, categories))
-    episode = Episode(world, estimator_for(world))
+    # The world users see: textured, each seed its own table and lights, the sensor on.
+    world = World.build(sample_layout(seed, 1, categories), WorldConfig(look_seed=seed))
+    episode = Episode(world, estimator_for(world), seed=seed)
     try:
         return episode.run()
     finally:

@@ -85,16 +85,21 @@ def test_pick_runs_on_the_scene_file(mesh_scene, tmp_path):
     assert report["summary"]["attempted"] == 4
 
 
-def test_non_watertight_mesh_without_collision_says_what_to_do(tmp_path):
+def test_an_open_mesh_gets_collision_and_mass_from_a_closed_version(tmp_path):
     box = trimesh.creation.box(extents=[0.05, 0.1, 0.05])
-    open_box = trimesh.Trimesh(box.vertices, box.faces[:-2])
+    open_box = trimesh.Trimesh(box.vertices, box.faces[:-2])  # one face missing
     open_box.export(tmp_path / "open.stl")
-    scene = _write_scene(tmp_path, [{"category": "can", "visual": "open.stl", "mass_kg": 0.2}])
-    from scenes.scene_file import SceneFileError, load_scene_file
+    scene = _write_scene(tmp_path, [{"category": "can", "visual": "open.stl", "mass_kg": 0.2,
+                                     "placement": {"x": 0.5, "y": 0.0}}])
+    from scenes.scene_file import load_scene_file
+    from sim.world import World, WorldConfig
 
-    with pytest.raises(SceneFileError, match=r"object 0 \(can\): 'visual': .*not watertight.*"
-                       "collision"):
-        load_scene_file(scene)
+    (spec,) = load_scene_file(scene)
+    assert spec.instance.mass_on_collision and spec.instance.collision
+    world = World.from_scene_file(scene, 0, WorldConfig(robot=False))
+    obj = world.objects[0]
+    assert world.model.body_mass[obj.body_id] == pytest.approx(0.2, rel=1e-3)
+    assert world.T_world_obj(obj)[2, 3] == pytest.approx(0.05, abs=3e-3)  # resting upright
 
 
 @pytest.mark.parametrize("entry, message", [

@@ -16,8 +16,11 @@ def test_render_writes_the_design_files(tmp_path):
     assert rgb.shape == (480, 640, 3) and rgb.dtype == np.uint8
     assert depth.shape == (480, 640) and depth.dtype == np.float32
     assert ids.dtype == np.uint16 and Image.open(tmp_path / "instances.png").mode.startswith("I;16")
-    assert np.all(depth[ids == 0] >= 0) and np.all(depth[ids > 0] > 0)
+    assert np.all(depth[ids == 0] >= 0)
+    # The sensor is on by default: object pixels mostly return, edges may drop out.
+    assert 0.9 < np.mean(depth[ids > 0] > 0) < 1.0
     assert set(scene["camera"]) == {"K", "T_world_cam", "width", "height"}
+    assert scene["world"] == {"textures": True, "sensor": True}
     objects = scene["objects"]
     assert set(np.unique(ids)) <= {0} | {o["id"] + 1 for o in objects}
     for obj in objects:
@@ -41,3 +44,25 @@ def test_bad_input_gives_one_line_and_exit_2(args, message, capsys, tmp_path):
     assert main(["render", *args]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_no_textures_and_no_depth_noise_give_the_plain_world(tmp_path):
+    plain, textured, world = tmp_path / "plain", tmp_path / "textured", tmp_path / "world"
+    assert main(["render", "--seed", "0", "--no-textures", "--no-depth-noise", "--out",
+                 str(plain)]) == 0
+    assert main(["render", "--seed", "0", "--no-depth-noise", "--out", str(textured)]) == 0
+    assert main(["render", "--seed", "0", "--out", str(world)]) == 0
+    depth = np.load(plain / "depth.npy")
+    ids = np.asarray(Image.open(plain / "instances.png"))
+    assert np.all(depth[ids > 0] > 0)  # perfect depth: every object pixel returns
+    np.testing.assert_array_equal(np.load(textured / "depth.npy"), depth)
+    noisy = np.load(world / "depth.npy")
+    both = (ids > 0) & (noisy > 0)
+    assert 0 < np.abs(noisy[both] - depth[both]).mean() < 0.01  # mm-level noise
+    scene = json.loads((plain / "scene.json").read_text())
+    assert scene["world"] == {"textures": False, "sensor": False}
+    # Same scene, same masks; the objects look different (tests/sim/test_world.py checks
+    # what the textures show).
+    rgb = {k: np.asarray(Image.open(f / "rgb.png")).astype(float)
+           for k, f in (("plain", plain), ("textured", textured))}
+    assert np.abs(rgb["plain"] - rgb["textured"])[ids > 0].mean() > 10
