@@ -1,5 +1,8 @@
 """Simulation and rendering speed on the default scene (seed 0, 6 objects, 640x480).
 
+The default world: textured objects, table and floor, and the sensor models
+on the full frame (the flat-coloured world is measured beside it).
+
     python -m benchmarks.sim            # or: make bench
 
 Prints a markdown table. Target: RGB + depth + masks at 10 frames/s or more.
@@ -15,11 +18,13 @@ import platform  # noqa: E402
 import time  # noqa: E402
 
 import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 from scenes.layout import sample_layout  # noqa: E402
 from scenes.registry import make_instance  # noqa: E402
 from sim.render import FrameRenderer  # noqa: E402
-from sim.world import World  # noqa: E402
+from sim.sensor import SensorModel  # noqa: E402
+from sim.world import World, WorldConfig  # noqa: E402
 
 
 def rate(fn, seconds: float = 3.0, min_calls: int = 5) -> float:
@@ -74,12 +79,19 @@ def main() -> None:
         renderer.update_scene()
         renderer.segment_pass()
 
+    sensor, rng = SensorModel(), np.random.default_rng(0)
     rows += [("RGB pass, FrameRenderer", f"{rate(shaded):.1f} frames/s"),
              ("depth + segmentation pass, FrameRenderer", f"{rate(segment):.1f} frames/s"),
              ("full Frame (RGB + depth + masks + ids), FrameRenderer",
-              f"{rate(renderer.render):.1f} frames/s")]
+              f"{rate(renderer.render):.1f} frames/s"),
+             ("full Frame + sensor models (what a user perceives)",
+              f"{rate(lambda: sensor.apply(renderer.render(), rng)):.1f} frames/s")]
     stock.close()
     renderer.close()
+    flat = World.build(placements, WorldConfig(textures=False))
+    with FrameRenderer(flat) as flat_renderer:
+        rows.append(("full Frame, flat colours (--no-textures)",
+                     f"{rate(flat_renderer.render):.1f} frames/s"))
 
     model, data = world.model, world.data
     n = 20_000
