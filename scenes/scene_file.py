@@ -116,5 +116,5 @@ def scene_placements(specs: list[SceneObjectSpec], seed: int, area: PickArea = P
                      ) -> list[Placement]:
     """Placements of a scene file's objects: the given ones, the rest drawn from ``seed``."""
     rng = np.random.default_rng([int(seed), 13])
-    objects = [(s.instance.category, s.instance_seed, False, s.instance.size) for s in specs]
+    objects = [(s.instance, s.instance_seed, False) for s in specs]
     return place(objects, [s.placement for s in specs], rng, area)

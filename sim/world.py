@@ -17,10 +17,11 @@ from scipy.spatial.transform import Rotation
 from scenes.categories.mug import HANDLE_PART
 from scenes.errors import UserError
 from scenes.instance import ObjectInstance, Primitive
-from scenes.layout import Placement
+from scenes.layout import Placement, sample_layout
 from scenes.looks import scene_look
 from scenes.registry import make_instance
 from sim.camera import CameraConfig, look_at, mujoco_camera_rotation, opencv_pose_from_mujoco
+from sim.pile import PileError, drop_pile, park_pile
 from sim.robot import (
     HOME_QPOS,
     MAX_FINGER_OPENING_M,
@@ -35,6 +36,8 @@ TABLE_GEOM = "table"
 FLOOR_Z = -0.75
 """The floor under the table: where picked objects are parked and dropped ones land."""
 VISUAL_GROUP, COLLISION_GROUP = 2, 3
+ROLLING_FRICTION_M = 0.002
+"""Rolling friction of the objects (m): a can rolling at 0.5 m/s stops within ~10 cm."""
 OVERLAP_TOLERANCE_M = 0.001
 """Objects whose collision shapes interpenetrate deeper than this where they are placed
 overlap: physics would push them apart before the first frame."""
@@ -157,10 +160,32 @@ class World:
                         obj.handle_geom_ids.append(g)
         world = cls(model, data, objects, config)
         world.home()
+        piled = any(p.dropped for p in placements)
+        if piled:
+            park_pile(world)
         world.check_no_overlap()
+        if piled:
+            drop_pile(world)
         if settle:
             world.settle()
         return world
+
+    @classmethod
+    def from_layout(cls, seed: int, n_objects: int, categories=None, split: str = "test",
+                    layout: str = "spread", config: WorldConfig = WorldConfig(),
+                    retries: int = 4) -> World:
+        """The world of a drawn layout (`scenes.layout.sample_layout`), settled; a pile that
+        loses an object or does not settle is dropped again from another draw, up to
+        ``retries`` times, then refused with the last reason."""
+        for retry in range(retries + 1):
+            placements = sample_layout(seed, n_objects, categories, split, layout=layout,
+                                       retry=retry)
+            try:
+                return cls.build(placements, config)
+            except PileError as err:
+                reason = err
+        raise PileError(f"{reason} (and {retries} other draws of seed {seed} failed too);"
+                        " try another --seed or fewer objects")
 
     @classmethod
     def from_scene_file(cls, path, seed: int, config: WorldConfig = WorldConfig()) -> World:
@@ -297,6 +322,7 @@ class World:
 
 def _add_object(spec: mujoco.MjSpec, i: int, placement: Placement, inst: ObjectInstance,
                 config: WorldConfig) -> None:
+    # A pile's objects start parked on the floor (`sim.pile.park`) whatever the pose here.
     pose = placement_pose(placement, inst, 0.0, config.drop_height)
     body = spec.worldbody.add_body(name=f"object_{i}", pos=pose[:3, 3], quat=_wxyz(pose[:3, :3]))
     body.add_freejoint(name=f"object_{i}_free")
@@ -328,9 +354,13 @@ def _add_object(spec: mujoco.MjSpec, i: int, placement: Placement, inst: ObjectI
         name = f"object_{i}_collision_{k}"
         if prim.kind == "mesh":
             spec.add_mesh(name=name, uservert=np.asarray(prim.vertices, np.float32).ravel())
+        # condim 6: rolling friction, so a can knocked over or dropped in a pile comes to
+        # rest instead of rolling to the table's edge (MuJoCo has no rolling resistance
+        # otherwise). The fingers' contacts keep their own condim 4 (priority 1).
         body.add_geom(name=name, **_primitive_geom(prim, name),
-                      group=COLLISION_GROUP, density=collision_density, condim=4,
-                      friction=[inst.friction, 0.01, 0.001], rgba=[0.8, 0.2, 0.2, 0.4])
+                      group=COLLISION_GROUP, density=collision_density, condim=6,
+                      friction=[inst.friction, 0.01, ROLLING_FRICTION_M],
+                      rgba=[0.8, 0.2, 0.2, 0.4])
 
 
 def _add_textured_material(spec: mujoco.MjSpec, name: str, image: np.ndarray, **material

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from scenes.layout import Layout
 from scenes.splits import Split
 
 
@@ -51,6 +52,9 @@ class SceneArgs(WorldFlags):
     """Comma-separated categories to draw from, e.g. 'mug,bowl' (default: all six)."""
     split: Split = "test"
     """Instance split the objects come from; what a user watches was never trained on."""
+    layout: Layout = "spread"
+    """spread: objects apart; packed: upright, within about 1 cm of each other; pile:
+    dropped from 10-30 cm at random orientations and settled by physics."""
     scene: Path | None = None
     """A scene file (JSON) of procedural instances and your own meshes; --objects,
     --categories and --split are then unused, --seed still places unplaced objects."""
@@ -58,12 +62,10 @@ class SceneArgs(WorldFlags):
     def build_world(self):
         """The `sim.world.World` these flags describe, settled on the table."""
         from scenes.instance import parse_categories
-        from scenes.layout import sample_layout
         from sim.world import World
 
         config = self.world_config(self.seed)
         if self.scene is not None:
             return World.from_scene_file(self.scene, self.seed, config)
-        placements = sample_layout(self.seed, self.objects, parse_categories(self.categories),
-                                   self.split)
-        return World.build(placements, config)
+        return World.from_layout(self.seed, self.objects, parse_categories(self.categories),
+                                 self.split, self.layout, config)

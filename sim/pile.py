@@ -1,0 +1,101 @@
+"""Dropping a pile: the objects of a ``pile`` layout fall one after another and settle.
+
+VGN's and GIGA's pile scenes, in this world: each object starts parked on the
+floor beside the table; in turn it is lifted to its drop pose (a random
+orientation, its lowest point 10-30 cm above the highest object near its drop
+point, or the table), let go, and stepped until everything rests. A pile that
+keeps moving after `PILE_SETTLE_S`, or loses an object off the table, is
+refused with its reason (`PileError`); `sim.world.World.from_layout` then
+drops the same objects again from another draw.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from scenes.layout import LayoutError
+
+PILE_SETTLE_S = 4.0
+"""Simulated time (s) each drop may take to come to rest."""
+REST_SPEED = 2e-3
+"""Largest object speed (m/s; rad/s x 0.1 m) that counts as at rest."""
+NEAR_M = 0.15
+"""Objects whose centre lies this close (m, in the plane) to a drop point raise its height."""
+
+
+class PileError(LayoutError):
+    """A pile that did not settle, or lost an object off the table."""
+
+
+def park_pile(world) -> None:
+    """Puts every object still to be dropped on the floor far from the table, apart."""
+    floor_z = float(world.model.geom("floor").pos[2])
+    for slot, obj in enumerate(o for o in world.objects if o.placement.dropped):
+        world.data.qpos[obj.qpos_adr:obj.qpos_adr + 7] = [-2.0 - 0.6 * slot, 2.5,
+                                                         floor_z + 0.3, 1.0, 0.0, 0.0, 0.0]
+        world.data.qvel[obj.dof_adr:obj.dof_adr + 6] = 0.0
+    mujoco.mj_forward(world.model, world.data)
+
+
+def drop_pile(world) -> float:
+    """Drops every parked object (`park_pile`) in order; returns the simulated time taken.
+
+    Raises `PileError` naming the object that did not settle or fell off the table.
+    """
+    model, data = world.model, world.data
+    dropped = [o for o in world.objects if o.placement.dropped]
+    total = 0.0
+    for obj in dropped:
+        p = obj.placement
+        w, x, y, z = p.drop_quat
+        R = Rotation.from_quat([x, y, z, w]).as_matrix()
+        corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
+                            for sz in (-.5, .5)]) * obj.instance.size
+        lowest = float((corners @ R.T)[:, 2].min())
+        below = max([0.0] + [_top(world, o) for o in dropped if o is not obj
+                             and _on_table(world, o) and np.hypot(*(_xy(world, o)
+                                                                    - [p.x, p.y])) < NEAR_M])
+        data.qpos[obj.qpos_adr:obj.qpos_adr + 7] = [p.x, p.y, below + p.drop_height - lowest,
+                                                   w, x, y, z]
+        data.qvel[obj.dof_adr:obj.dof_adr + 6] = 0.0
+        mujoco.mj_forward(model, data)
+        total += _settle(world, obj)
+    for obj in dropped:
+        if not _on_table(world, obj):
+            raise PileError(f"object {obj.id} ({obj.category}) fell off the table when the"
+                            " pile was dropped")
+    return total
+
+
+def _settle(world, obj) -> float:
+    steps = int(round(PILE_SETTLE_S / world.model.opt.timestep))
+    for k in range(steps):
+        mujoco.mj_step(world.model, world.data)
+        t = (k + 1) * world.model.opt.timestep
+        if k % 25 == 24 and t > 0.3 and world.max_object_speed() < REST_SPEED:
+            return t
+    raise PileError(f"the pile did not settle within {PILE_SETTLE_S:.0f} s after object"
+                    f" {obj.id} ({obj.category}) was dropped (still moving at"
+                    f" {world.max_object_speed():.2f} m/s)")
+
+
+def _xy(world, obj) -> np.ndarray:
+    return world.data.xpos[obj.body_id][:2].copy()
+
+
+def _top(world, obj) -> float:
+    """Height (m) of an object's highest point, from its box and pose."""
+    T = world.T_world_obj(obj)
+    corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
+                        for sz in (-.5, .5)]) * obj.instance.size
+    return float((corners @ T[:3, :3].T)[:, 2].max() + T[2, 3])
+
+
+def _on_table(world, obj) -> bool:
+    """Whether the object's centre is over the table top and not below it."""
+    cfg = world.config
+    hx, hy, _ = cfg.table_half_extents
+    x, y, z = world.data.xpos[obj.body_id]
+    return abs(x - cfg.table_center_x) < hx and abs(y) < hy and z > 0.0

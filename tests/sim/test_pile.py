@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+
+from grasping.cli import main
+from sim.pile import PileError
+from sim.world import World, WorldConfig
+
+
+@pytest.fixture(scope="module")
+def pile():
+    return World.from_layout(3, 10, layout="pile", config=WorldConfig(robot=False))
+
+
+def test_a_pile_settles_on_the_table_with_objects_on_their_sides_and_on_each_other(pile):
+    assert pile.max_object_speed() < 2e-3
+    heights, tilted = [], 0
+    for obj in pile.objects:
+        T = pile.T_world_obj(obj)
+        assert abs(T[0, 3] - pile.config.table_center_x) < pile.config.table_half_extents[0]
+        assert T[2, 3] > 0  # above the table top, not on the floor
+        tilted += abs(T[2, 1]) < np.cos(np.radians(30))  # canonical y no longer up
+        # The object's lowest point: on the table, or on another object.
+        corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
+                            for sz in (-.5, .5)]) * obj.instance.size
+        heights.append(float((corners @ T[:3, :3].T)[:, 2].min() + T[2, 3]))
+    assert tilted >= 2
+    assert max(heights) > 0.02  # at least one rests on something else
+
+
+def test_the_layout_seed_reproduces_the_pile(pile):
+    again = World.from_layout(3, 10, layout="pile", config=WorldConfig(robot=False))
+    for a, b in zip(pile.objects, again.objects, strict=True):
+        np.testing.assert_allclose(pile.T_world_obj(a), again.T_world_obj(b), atol=1e-9)
+
+
+def test_a_pile_that_does_not_settle_is_refused_in_one_line(monkeypatch, tmp_path, capsys):
+    monkeypatch.setattr("sim.pile.PILE_SETTLE_S", 0.05)
+    with pytest.raises(PileError, match="did not settle within"):
+        World.from_layout(1, 4, layout="pile", config=WorldConfig(robot=False), retries=1)
+    assert main(["render", "--layout", "pile", "--objects", "4", "--out",
+                 str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "did not settle" in err
+    assert not (tmp_path / "out").exists()
