@@ -14,6 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
+Device = Literal["auto", "cpu", "cuda"]
+"""Where perception runs (`perception.devices.resolve_device`)."""
+Precision = Literal["fp32", "bf16"]
+"""Arithmetic of the network's forward pass (`perception.devices.autocast`)."""
+
 
 @dataclass(frozen=True)
 class EncoderConfig:

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from perception.checkpoint import load_checkpoint
+from perception.devices import autocast, resolve_device
 from perception.frames import check_detection_categories, check_rgbd
 from perception.preprocess import InvalidObject, prepare_object
 from perception.table import NoTablePlane, frame_table_plane
@@ -39,8 +40,12 @@ class PoseEstimator:
     name = "inkl-pose"
 
     def __init__(self, model, meta: dict, checkpoint: Path | None = None, seed: int = 0,
-                 threads: int | None = None, table: TableRefineConfig = TableRefineConfig()):
-        self.model = model.eval()
+                 threads: int | None = None, table: TableRefineConfig = TableRefineConfig(),
+                 device: str = "cpu", precision: str = "fp32"):
+        self.device = resolve_device(device)
+        self.precision = precision
+        autocast(self.device, precision)  # checks the name now, not at the first estimate
+        self.model = model.eval().to(self.device)
         self.table = table
         self.meta = meta
         self.checkpoint = checkpoint
@@ -93,10 +98,11 @@ class PoseEstimator:
             except InvalidObject as err:
                 estimates[i] = invalid_estimate(det.category, str(err))
         if inputs:
-            out = self.model(
-                torch.from_numpy(np.stack([x.points for x in inputs])),
-                torch.from_numpy(np.stack([x.rgb for x in inputs])),
-                torch.from_numpy(np.stack([x.pixel_index for x in inputs])))
+            arrays = [np.stack([getattr(x, k) for x in inputs])
+                      for k in ("points", "rgb", "pixel_index")]
+            with autocast(self.device, self.precision):
+                out = self.model(*(torch.from_numpy(a).to(self.device) for a in arrays))
+            out = out.float().to("cpu")
             for j, i in enumerate(slots):
                 det = detections[i]
                 estimates[i] = PoseEstimate(

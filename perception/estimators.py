@@ -23,9 +23,11 @@ class UnknownEstimator(UserError, ValueError):
     """An estimator name outside `ESTIMATORS`."""
 
 
-def load_estimator(name: str, checkpoint: str | Path | None = None):
+def load_estimator(name: str, checkpoint: str | Path | None = None, device: str = "cpu",
+                   precision: str = "fp32"):
     """The pose estimator called ``name``; ``checkpoint`` is the network's folder (None: the
-    shipped one) and is unused by ``geometric``."""
+    shipped one), ``device`` and ``precision`` where and how it runs (see
+    `perception.devices`); the three are unused by ``geometric``."""
     if name not in ESTIMATORS:
         raise UnknownEstimator(f"unknown estimator {name!r}: use {', '.join(ESTIMATORS)}")
     if name == "geometric":
@@ -36,4 +38,5 @@ def load_estimator(name: str, checkpoint: str | Path | None = None):
     from perception.table_refine import TableRefineConfig
 
     return PoseEstimator.from_checkpoint(
-        checkpoint, table=TableRefineConfig(enabled=name == "inkl-pose"))
+        checkpoint, table=TableRefineConfig(enabled=name == "inkl-pose"), device=device,
+        precision=precision)

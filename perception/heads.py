@@ -61,4 +61,8 @@ class PoseSizeHead(nn.Module):
     def forward(self, p_kpt, p_nocs, f):
         """-> R (B, 3, 3), t (B, 3) relative to the points' mean, size (B, 3) (m)."""
         g = self.point(torch.cat([p_kpt, p_nocs, f], dim=-1)).mean(dim=1)
-        return rotation_from_6d(self.rotation(g)), self.translation(g), self.size(g)
+        # The three small output MLPs and Gram-Schmidt in float32 under any autocast: in
+        # bfloat16 a rotation is off by up to ~0.5 deg, a translation by ~0.4 % of itself.
+        with torch.autocast(g.device.type, enabled=False):
+            g = g.float()
+            return rotation_from_6d(self.rotation(g)), self.translation(g), self.size(g)

@@ -82,6 +82,7 @@ def inkl_losses(out: PoseOutput, R: torch.Tensor, t: torch.Tensor, size: torch.T
         t: (B, 3) ground-truth translations, camera frame.
         size: (B, 3) ground-truth sizes (m).
     """
+    out = out.float()  # the losses in float32, whatever precision the forward pass ran in
     kpt, pts = out.keypoints_centred, out.points_centred
     terms = {}
     if config.keypoint_losses == "inkl":

@@ -15,7 +15,7 @@ camera frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import torch
 from torch import nn
@@ -50,6 +50,14 @@ class PoseOutput:
     """(B, N, 3) the observed points relative to their mean."""
     points_mean: torch.Tensor
     """(B, 3)."""
+
+    def float(self) -> PoseOutput:
+        """Every field in float32: the losses and metrics run in full precision."""
+        return PoseOutput(**{f.name: getattr(self, f.name).float() for f in fields(self)})
+
+    def to(self, device: torch.device | str) -> PoseOutput:
+        """Every field on ``device``."""
+        return PoseOutput(**{f.name: getattr(self, f.name).to(device) for f in fields(self)})
 
 
 class Stage(nn.Module):

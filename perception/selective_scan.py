@@ -35,49 +35,62 @@ def selective_scan_reference(x, delta, A, B, C, D):
 
 
 class SelectiveScan(torch.autograd.Function):
-    """Sequential scan forward, sequential reverse recurrence backward."""
+    """Sequential scan forward, sequential reverse recurrence backward, time-major inside.
+
+    Inside, every (B, L, ...) tensor is turned to (L, B, ...) once, so that each step of
+    the recurrence reads and writes one contiguous slab, and each step is one fused
+    ``addcmul`` written straight into the saved states (``hs[t + 1] = dA[t] hs[t] + dBx[t]``)
+    instead of three ops and a copy. The states keep a leading zero state, so h_{t-1}
+    is a view for the backward. Always float32: the state accumulates over the sequence.
+    """
 
     @staticmethod
     def forward(ctx, x, delta, A, B, C, D):
-        dA = torch.exp(delta.unsqueeze(-1) * A)                      # (B, L, D, N)
-        dBx = (delta * x).unsqueeze(-1) * B.unsqueeze(2)              # (B, L, D, N)
-        hs = torch.empty_like(dA)
-        h = torch.zeros_like(dA[:, 0])
-        for t in range(x.shape[1]):
-            h = dA[:, t] * h + dBx[:, t]
-            hs[:, t] = h
-        y = torch.einsum("bldn,bln->bld", hs, C) + x * D
-        ctx.save_for_backward(x, delta, A, B, C, D, dA, hs)
-        return y
+        xt, dt = x.transpose(0, 1).contiguous(), delta.transpose(0, 1).contiguous()
+        Bt, Ct = B.transpose(0, 1).contiguous(), C.transpose(0, 1).contiguous()
+        dA = torch.exp(dt.unsqueeze(-1) * A)                          # (L, B, D, N)
+        dBx = (dt * xt).unsqueeze(-1) * Bt.unsqueeze(2)               # (L, B, D, N)
+        L = xt.shape[0]
+        hs = dA.new_empty((L + 1,) + dA.shape[1:])
+        hs[0].zero_()
+        for t in range(L):
+            torch.addcmul(dBx[t], dA[t], hs[t], out=hs[t + 1])
+        y = torch.einsum("lbdn,lbn->lbd", hs[1:], Ct) + xt * D
+        ctx.save_for_backward(xt, dt, A, Bt, Ct, D, dA, hs)
+        return y.transpose(0, 1)
 
     @staticmethod
     def backward(ctx, gy):
-        x, delta, A, B, C, D, dA, hs = ctx.saved_tensors
-        gh_direct = gy.unsqueeze(-1) * C.unsqueeze(2)                 # dy_t/dh_t
-        gh = torch.empty_like(hs)
-        acc = torch.zeros_like(hs[:, 0])
-        for t in range(x.shape[1] - 1, -1, -1):
-            acc = gh_direct[:, t] + acc
-            gh[:, t] = acc
-            acc = acc * dA[:, t]                                      # into h_{t-1}
-        h_prev = torch.cat([torch.zeros_like(hs[:, :1]), hs[:, :-1]], 1)
-        g_dA = gh * h_prev * dA                                       # d/d(delta * A)
-        g_dBx = gh
-        gC = torch.einsum("bld,bldn->bln", gy, hs)
-        gA = torch.einsum("bldn,bld->dn", g_dA, delta)
-        g_delta = torch.einsum("bldn,dn->bld", g_dA, A)
-        gB_dx = torch.einsum("bldn,bln->bld", g_dBx, B)               # d/d(delta * x)
-        g_delta = g_delta + gB_dx * x
-        gx = gB_dx * delta + gy * D
-        gB = torch.einsum("bldn,bld->bln", g_dBx, delta * x)
-        gD = (gy * x).sum((0, 1))
-        return gx, g_delta, gA, gB, gC, gD
+        xt, dt, A, Bt, Ct, D, dA, hs = ctx.saved_tensors
+        gyt = gy.transpose(0, 1).contiguous()
+        gh = gyt.unsqueeze(-1) * Ct.unsqueeze(2)                      # dy_t/dh_t, then dL/dh_t
+        for t in range(gh.shape[0] - 2, -1, -1):                      # + what h_{t+1} passes
+            gh[t].addcmul_(gh[t + 1], dA[t + 1])
+        g_a = gh * hs[:-1] * dA                                       # d/d(delta * A)
+        gC = torch.einsum("lbd,lbdn->lbn", gyt, hs[1:])
+        gA = torch.einsum("lbdn,lbd->dn", g_a, dt)
+        g_delta = (g_a * A).sum(-1)
+        gB_dx = torch.einsum("lbdn,lbn->lbd", gh, Bt)                 # d/d(delta * x)
+        g_delta = g_delta + gB_dx * xt
+        gx = gB_dx * dt + gyt * D
+        gB = torch.einsum("lbdn,lbd->lbn", gh, dt * xt)
+        gD = (gyt * xt).sum((0, 1))
+        return (gx.transpose(0, 1), g_delta.transpose(0, 1), gA, gB.transpose(0, 1),
+                gC.transpose(0, 1), gD)
 
 
 def selective_scan(x, delta, A, B, C, D) -> torch.Tensor:
-    """y (B, L, D) of the selective scan; shapes as in `selective_scan_reference`."""
+    """y (B, L, D) of the selective scan; shapes as in `selective_scan_reference`.
+
+    Runs in float32 whatever the autocast: the state sums products over the whole
+    sequence, where bfloat16's 8-bit mantissa would lose the small late terms. The
+    output is float32; the layers after it cast it back under autocast.
+    """
     b, l, d = x.shape
     if delta.shape != x.shape or A.shape[0] != d or B.shape[:2] != (b, l) or C.shape != B.shape:
         raise ValueError(f"selective scan shapes: x {tuple(x.shape)}, delta {tuple(delta.shape)},"
                          f" A {tuple(A.shape)}, B {tuple(B.shape)}, C {tuple(C.shape)}")
-    return SelectiveScan.apply(x, delta, A, B, C, D)
+    args = (x, delta, A, B, C, D)
+    wide = torch.float64 if any(t.dtype == torch.float64 for t in args) else torch.float32
+    with torch.autocast(x.device.type, enabled=False):
+        return SelectiveScan.apply(*(t.to(wide) for t in args))

@@ -1,11 +1,19 @@
 """Training INKL-Pose on gen-data shards: Adam, cyclical learning rate, resumable.
 
     inkl-grasp train --preset cpu --data data/train --val data/val --out runs/cpu
+    torchrun --nproc-per-node 2 -m grasping.cli train ...      # DistributedDataParallel
 
 Every ``checkpoint_minutes`` the run writes ``RUN/last/`` (a loadable
 checkpoint) and ``RUN/train_state.pt`` (optimizer, scheduler, RNG, counters),
 so an interrupted run resumes from its last complete checkpoint. New shards
 that appear while training (gen-data still running) join at the next refresh.
+
+Under torchrun every process trains on its own shards (shard k goes to rank
+k mod world size) with ``batch_size / world size`` objects a step, gradients
+are averaged by DDP (gloo on CPU, NCCL on CUDA), and rank 0 alone validates,
+logs and writes checkpoints; at the end every rank's weights are hashed and
+the hashes recorded in the checkpoint, so a divergence would show. A run
+resumes only with the world size it was started with.
 """
 
 from __future__ import annotations
@@ -23,7 +31,8 @@ from tqdm import tqdm
 
 from perception.checkpoint import load_checkpoint, save_checkpoint
 from perception.config import LossConfig, ModelConfig, preset
-from perception.data import load_shard, load_split, lying_mask, read_meta
+from perception.data import BadShard, load_shard, load_split, lying_mask, read_meta
+from perception.devices import DeviceError, ProcessGroup, autocast, resolve_device
 from perception.geometry import canonical_symmetric_rotation, random_rotation
 from perception.losses import inkl_losses
 from perception.metrics import evaluate_object, summarise
@@ -64,7 +73,11 @@ class TrainConfig:
     seed: int = 0
     """Seeds sampling, augmentation and initialisation."""
     threads: int = 2
-    """torch CPU threads."""
+    """torch CPU threads (per process)."""
+    device: str = "auto"
+    """cpu, cuda, or auto (a GPU when torch sees one)."""
+    precision: str = "fp32"
+    """fp32, or bf16 mixed precision (matmuls and convolutions in bfloat16)."""
     log_every: int = 25
     """Steps between CSV log rows."""
     val_every: int = 500
@@ -78,21 +91,33 @@ class TrainConfig:
 
 
 class ShardPool:
-    """The training samples in memory, growing as new complete shards appear."""
+    """The training samples in memory, growing as new complete shards appear.
 
-    def __init__(self, folder: str | Path):
+    Under torchrun a process holds the shards whose index is its rank modulo the world
+    size; the shard count must then be a multiple of the world size.
+    """
+
+    def __init__(self, folder: str | Path, rank: int = 0, world_size: int = 1):
         self.folder = Path(folder)
         self.meta = read_meta(folder)
+        self.rank, self.world_size = rank, world_size
         self.loaded: set[str] = set()
         self.arrays: dict[str, np.ndarray] = {}
+        if world_size > 1:
+            n = len(list(self.folder.glob("shard_*.npz")))
+            if n % world_size:
+                raise BadShard(f"the {n} shards of {folder} do not split evenly over"
+                               f" {world_size} processes; use a world size that divides {n}")
         self.refresh()
         if not self.arrays:
-            raise ValueError(f"no complete shards in {folder} yet")
+            raise BadShard(f"no complete shards in {folder} yet")
 
     def refresh(self) -> int:
         """Loads shards not seen yet; returns how many samples were added."""
         new = []
         for path in sorted(self.folder.glob("shard_*.npz")):
+            if int(path.stem.split("_")[1]) % self.world_size != self.rank:
+                continue
             if path.name not in self.loaded:
                 new.append(load_shard(path))
                 self.loaded.add(path.name)
@@ -181,8 +206,8 @@ def conventions(model_config: ModelConfig, data_meta: dict) -> dict:
 
 
 @torch.no_grad()
-def validate(model: INKLPose, arrays: dict, n_points: int, limit: int, batch_size: int = 64
-             ) -> dict:
+def validate(model: INKLPose, arrays: dict, n_points: int, limit: int, batch_size: int = 64,
+             device: torch.device = torch.device("cpu"), precision: str = "fp32") -> dict:
     """Metric summary on the first ``limit`` validation objects (deterministic subsample)."""
     model.eval()
     rng = np.random.default_rng(0)
@@ -191,7 +216,9 @@ def validate(model: INKLPose, arrays: dict, n_points: int, limit: int, batch_siz
     for start in range(0, n, batch_size):
         index = np.arange(start, min(start + batch_size, n))
         batch = make_batch(arrays, index, n_points, rng)
-        out = model(batch["points"], batch["rgb"], batch["pixel_index"])
+        with autocast(device, precision):
+            out = model(*(batch[k].to(device) for k in ("points", "rgb", "pixel_index")))
+        out = out.float().to("cpu")
         for i, k in enumerate(index):
             results.append(evaluate_object(
                 CATEGORIES[int(arrays["category"][k])],
@@ -207,10 +234,15 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
           progress: bool = True, command: str = "") -> Path:
     """Trains (or resumes) a run in ``out``; returns the folder of the last checkpoint."""
     torch.set_num_threads(config.threads)
+    device = resolve_device(config.device)
+    group = ProcessGroup.from_env(device)
+    if config.batch_size % group.world_size:
+        raise DeviceError(f"--batch-size {config.batch_size} does not split over"
+                          f" {group.world_size} processes; use a multiple of {group.world_size}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    pool = ShardPool(data)
-    val_arrays = load_split(val) if val else None
+    pool = ShardPool(data, group.rank, group.world_size)
+    val_arrays = load_split(val) if val and group.is_main else None
     state_path = out / "train_state.pt"
     torch.manual_seed(config.seed)
     resumed = state_path.exists()
@@ -218,10 +250,19 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
         model, _ = load_checkpoint(out / "last")
         model.train()
         state = torch.load(state_path, map_location="cpu", weights_only=True)
+        if state.get("world_size", 1) != group.world_size:
+            raise DeviceError(f"{out} was trained by {state.get('world_size', 1)} processes;"
+                              f" resume it with the same number (torchrun --nproc-per-node"
+                              f" {state.get('world_size', 1)}), not {group.world_size}")
     else:
         model = INKLPose(model_config or preset(config.preset))
         state = None
     mc = model.config
+    model.to(device)
+    net = model
+    if group.world_size > 1:
+        net = torch.nn.parallel.DistributedDataParallel(
+            model, device_ids=[device.index] if device.type == "cuda" else None)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr_min)
     scheduler = torch.optim.lr_scheduler.CyclicLR(
         optimizer, base_lr=config.lr_min, max_lr=config.lr_max,
@@ -235,27 +276,37 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
         step, samples, elapsed = state["step"], state["samples"], state["elapsed_s"]
         rng.bit_generator.state = state["numpy_rng"]
         generator.set_state(state["torch_rng"])
+    if group.world_size > 1:  # every rank its own draws, fixed by (seed, rank, step)
+        rng = np.random.default_rng([config.seed, group.rank, step])
+        generator = torch.Generator().manual_seed(config.seed * 1000 + group.rank + 7 * step)
     log_path, val_path = out / "log.csv", out / "val.csv"
     names = ["surf", "sep"] if loss_config.keypoint_losses == "inkl" else ["ocd", "div"]
     names += ["sim", "map", "pose", "total"]
-    if not log_path.exists():
+    if group.is_main and not log_path.exists():
         log_path.write_text(",".join(["step", "samples", "hours", "lr", *names]) + "\n")
     budget_s = config.hours * 3600.0
     last_ckpt = last_refresh = time.perf_counter()
     session_start, session_elapsed0 = time.perf_counter(), elapsed
     running: dict[str, float] = {}
-    bar = tqdm(initial=step, total=config.max_steps, unit="step", disable=not progress,
-               desc=f"train {config.preset}")
+    bar = tqdm(initial=step, total=config.max_steps, unit="step",
+               disable=not (progress and group.is_main), desc=f"train {config.preset}")
+    per_rank = config.batch_size // group.world_size
 
-    def save(reason: str) -> None:
+    def save(reason: str, weights_sha256: list[str] | None = None) -> None:
+        if not group.is_main:
+            return
         info = {"command": command, "step": step, "samples_seen": samples,
                 "hours": elapsed / 3600.0, "train_config": asdict(config),
                 "loss_config": asdict(loss_config), "train_samples_available": len(pool),
+                "world_size": group.world_size, "device": str(device),
                 "saved_because": reason}
+        if weights_sha256 is not None:
+            info["weights_sha256_per_rank"] = weights_sha256
         save_checkpoint(out / "last", model, conventions(mc, pool.meta), info)
         blob = {"optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
                 "step": step, "samples": samples, "elapsed_s": elapsed,
-                "numpy_rng": rng.bit_generator.state, "torch_rng": generator.get_state()}
+                "numpy_rng": rng.bit_generator.state, "torch_rng": generator.get_state(),
+                "world_size": group.world_size}
         atomic_write(state_path, lambda p: torch.save(blob, p))
 
     reason = "finished"
@@ -264,10 +315,13 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
     handlers = {sig: signal.signal(sig, _raise_interrupt)
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        while elapsed < budget_s and (config.max_steps is None or step < config.max_steps):
-            index = pool.sample(config.batch_size, rng, config.lying_weight)
+        while group.all_agree(elapsed < budget_s
+                              and (config.max_steps is None or step < config.max_steps)):
+            index = pool.sample(per_rank, rng, config.lying_weight)
             batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config, generator)
-            output = model(batch["points"], batch["rgb"], batch["pixel_index"])
+            batch = {k: v.to(device) for k, v in batch.items()}
+            with autocast(device, config.precision):
+                output = net(batch["points"], batch["rgb"], batch["pixel_index"])
             target_R = training_target_rotation(batch, output.R)
             terms = inkl_losses(output, target_R, batch["t"], batch["size"], loss_config,
                                 mc.n_fps)
@@ -283,7 +337,7 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
                 running[k] = running.get(k, 0.0) + float(terms[k].detach())
             running["n"] = running.get("n", 0) + 1
             bar.update(1)
-            if step % config.log_every == 0:
+            if step % config.log_every == 0 and group.is_main:
                 means = {k: running[k] / running["n"] for k in names}
                 running.clear()
                 with log_path.open("a") as f:
@@ -293,7 +347,8 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
                 bar.set_postfix({k: f"{means[k]:.3g}" for k in names})
             if val_arrays is not None and step % config.val_every == 0:
                 _log_validation(val_path, step, samples, elapsed,
-                                validate(model, val_arrays, mc.n_points, config.val_objects))
+                                validate(model, val_arrays, mc.n_points, config.val_objects,
+                                         device=device, precision=config.precision))
             now = time.perf_counter()
             if now - last_ckpt > 60 * config.checkpoint_minutes:
                 save("periodic")
@@ -307,9 +362,24 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
     bar.close()
-    save(reason)
-    plot_training(out)
+    hashes = None
+    if reason == "finished":  # all ranks are here together; an interrupt may stop them apart
+        hashes = group.gather_strings(weights_sha256(model))
+    save(reason, hashes)
+    group.close()
+    if group.is_main:
+        plot_training(out)
     return out / "last"
+
+
+def weights_sha256(model: torch.nn.Module) -> str:
+    """SHA-256 of every parameter's bytes, in order: equal hashes, identical weights."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for p in model.parameters():
+        digest.update(p.detach().float().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
 
 
 def _raise_interrupt(signum, frame) -> None:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from perception.config import Device, Precision
 from scenes.errors import UserError
 
 
@@ -27,6 +28,10 @@ class Estimate:
     baseline."""
     checkpoint: Path | None = None
     """Checkpoint folder (default: the shipped one)."""
+    device: Device = "auto"
+    """cpu, cuda, or auto (a GPU when torch sees one)."""
+    precision: Precision = "fp32"
+    """fp32, or bf16 mixed precision for the network."""
 
     def run(self) -> None:
         import json
@@ -38,7 +43,8 @@ class Estimate:
         check_writable_file(self.out)
         frame = read_frame_folder(self.frame)
         objects = frame.objects
-        est = load_estimator(self.estimator, self.checkpoint)
+        est = load_estimator(self.estimator, self.checkpoint, self.device,
+                             self.precision)
         start = time.perf_counter()
         estimates = est.estimate(frame.rgb, frame.depth, frame.K, frame.detections())
         seconds = time.perf_counter() - start

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from perception.config import Device, Precision
 from scenes.errors import UserError
 from scenes.splits import Split
 from sim.commands.scene import WorldFlags
@@ -22,6 +23,10 @@ class EvalPose(WorldFlags):
     """Rendered frames (about 3.5 objects each)."""
     checkpoint: Path | None = None
     """Checkpoint folder (default: the shipped one)."""
+    device: Device = "auto"
+    """cpu, cuda, or auto (a GPU when torch sees one)."""
+    precision: Precision = "fp32"
+    """fp32, or bf16 mixed precision for the network."""
 
     def run(self) -> None:
         import json
@@ -33,7 +38,7 @@ class EvalPose(WorldFlags):
         if self.frames < 1:
             raise UserError(f"--frames must be at least 1, got {self.frames}")
         check_writable_file(self.out)
-        est = load_estimator("inkl-pose", self.checkpoint)
+        est = load_estimator("inkl-pose", self.checkpoint, self.device, self.precision)
         summary = evaluate(est, self.frames, self.split, sensor=self.depth_noise,
                            textures=self.textures)
         summary["checkpoint"] = str(est.checkpoint)

@@ -9,12 +9,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from perception.config import Device, Precision
 from scenes.errors import UserError
 
 
 @dataclass
 class Train:
-    """Train INKL-Pose on gen-data shards (resumes when RUN holds a run)."""
+    """Train INKL-Pose on gen-data shards (resumes when RUN holds a run; torchrun for DDP)."""
 
     data: Path
     """gen-data folder of the training split."""
@@ -40,6 +41,10 @@ class Train:
     """Steps from the lowest to the highest cyclical learning rate."""
     lying_weight: float = 1.0
     """Sampling weight of bottles and cans lying on their side, relative to the rest."""
+    device: Device = "auto"
+    """cpu, cuda, or auto (a GPU when torch sees one)."""
+    precision: Precision = "fp32"
+    """fp32, or bf16 mixed precision (bfloat16 matmuls; the scan state and losses in fp32)."""
 
     def run(self) -> None:
         preload_tcmalloc()
@@ -52,7 +57,8 @@ class Train:
                                 " write one with `inkl-grasp gen-data --out`")
         config = TrainConfig(preset=self.preset, hours=self.hours, max_steps=self.max_steps,
                              batch_size=self.batch_size, seed=self.seed, threads=self.threads,
-                             lr_half_cycle=self.lr_half_cycle, lying_weight=self.lying_weight)
+                             lr_half_cycle=self.lr_half_cycle, lying_weight=self.lying_weight,
+                             device=self.device, precision=self.precision)
         last = train(config, self.data, self.out, self.val, loss_config=LossConfig(
             w_sep=self.w_sep), command="inkl-grasp " + " ".join(sys.argv[1:]))
         print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")
