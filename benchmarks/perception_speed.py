@@ -1,10 +1,13 @@
 """INKL-Pose speed on this machine: parameters, inference, training throughput, memory.
 
     python -m benchmarks.perception_speed          # or: make bench
+    python -m benchmarks.perception_speed --presets cpu --precisions bf16
 
 Each measurement runs in a fresh process (so peak memory is its own), with
-2 torch threads and tcmalloc preloaded when available. Goal for the shipped
-`cpu` preset: 36 objects/s or more at batch 32 (the paper: 36 FPS on a GPU).
+2 torch threads and tcmalloc preloaded when available, in fp32 and in bf16
+mixed precision (`perception.devices.autocast`). Goals (issue 16): the `cpu`
+preset trains at 250,000 samples/h and infers 150 objects/s at batch 32; the
+`paper` preset trains at 33,000 samples/h.
 """
 
 from __future__ import annotations
@@ -20,13 +23,16 @@ BATCHES = (1, 32)
 TRAIN_BATCH = 32
 
 
-def _child(preset: str, mode: str) -> dict:
+def _child(preset: str, mode: str, precision: str) -> dict:
     import resource
 
     import torch
 
     from perception import build_model, count_parameters
+    from perception.devices import autocast
     from perception.losses import inkl_losses
+
+    cpu = torch.device("cpu")
 
     torch.set_num_threads(2)
     torch.manual_seed(0)
@@ -45,11 +51,12 @@ def _child(preset: str, mode: str) -> dict:
         with torch.no_grad():
             for b in BATCHES:
                 x = inputs(b)
-                model(*x)
-                n, start = 0, time.perf_counter()
-                while n < 3 or time.perf_counter() - start < 4.0:
+                with autocast(cpu, precision):
                     model(*x)
-                    n += 1
+                    n, start = 0, time.perf_counter()
+                    while n < 3 or time.perf_counter() - start < 4.0:
+                        model(*x)
+                        n += 1
                 out[f"ms_per_object_b{b}"] = 1000 * (time.perf_counter() - start) / (n * b)
     else:
         opt = torch.optim.Adam(model.parameters(), 1e-4)
@@ -59,7 +66,9 @@ def _child(preset: str, mode: str) -> dict:
         s = torch.full((TRAIN_BATCH, 3), 0.1)
         steps, start = 0, None
         while steps < 4 or time.perf_counter() - start < 20.0:
-            loss = inkl_losses(model(*x), R, t, s, n_fps=c.n_fps)["total"]
+            with autocast(cpu, precision):
+                out = model(*x)
+            loss = inkl_losses(out, R, t, s, n_fps=c.n_fps)["total"]
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -95,35 +104,45 @@ def _scan_speed() -> dict:
 
 
 def main() -> None:
-    if len(sys.argv) == 3:
-        print(json.dumps(_scan_speed() if sys.argv[1] == "scan" else _child(*sys.argv[1:])))
+    import argparse
+
+    if len(sys.argv) >= 3 and sys.argv[1] in ("child", "scan"):
+        result = _scan_speed() if sys.argv[1] == "scan" else _child(*sys.argv[2:5])
+        print(json.dumps(result))
         return
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--presets", default="cpu,paper")
+    parser.add_argument("--precisions", default="fp32,bf16")
+    args = parser.parse_args()
     env = dict(os.environ)
     libs = glob.glob("/usr/lib/*/libtcmalloc_minimal.so.4")
     if libs:
         env["LD_PRELOAD"] = libs[0]
+
+    def child(*argv) -> dict:
+        run = subprocess.run([sys.executable, "-m", "benchmarks.perception_speed", *argv],
+                             env=env, capture_output=True, text=True, check=True)
+        return json.loads(run.stdout.strip().splitlines()[-1])
+
     rows = {}
-    for preset in ("cpu", "paper"):
-        rows[preset] = {}
-        for mode in ("infer", "train"):
-            run = subprocess.run([sys.executable, "-m", "benchmarks.perception_speed", preset,
-                                  mode], env=env, capture_output=True, text=True, check=True)
-            result = json.loads(run.stdout.strip().splitlines()[-1])
-            rows[preset].update({k: v for k, v in result.items() if k != "peak_rss_gb"})
-            rows[preset][f"peak_rss_gb_{mode}"] = result["peak_rss_gb"]
-    scan = json.loads(subprocess.run([sys.executable, "-m", "benchmarks.perception_speed",
-                                      "scan", "-"], env=env, capture_output=True, text=True,
-                                     check=True).stdout.strip().splitlines()[-1])
+    for preset in args.presets.split(","):
+        for precision in args.precisions.split(","):
+            row = rows[(preset, precision)] = {}
+            for mode in ("infer", "train"):
+                result = child("child", preset, mode, precision)
+                row.update({k: v for k, v in result.items() if k != "peak_rss_gb"})
+                row[f"peak_rss_gb_{mode}"] = result["peak_rss_gb"]
+    scan = child("scan", "-")
     print(f"# INKL-Pose speed: {os.cpu_count()} cores, 2 torch threads,"
           f" tcmalloc {'on' if libs else 'off'}\n")
-    print("| preset | parameters | ms/object b1 | ms/object b32 | objects/s b32 |"
+    print("| preset | precision | parameters | ms/object b1 | ms/object b32 | objects/s b32 |"
           " train samples/h (b32) | peak RSS infer / train |")
-    print("|---|---|---|---|---|---|---|")
-    for preset, r in rows.items():
-        print(f"| {preset} | {r['params'] / 1e6:.2f} M | {r['ms_per_object_b1']:.1f} |"
-              f" {r['ms_per_object_b32']:.1f} | {1000 / r['ms_per_object_b32']:.0f} |"
-              f" {r['train_samples_per_h']:,.0f} | {r['peak_rss_gb_infer']:.1f} /"
-              f" {r['peak_rss_gb_train']:.1f} GB |")
+    print("|---|---|---|---|---|---|---|---|")
+    for (preset, precision), r in rows.items():
+        print(f"| {preset} | {precision} | {r['params'] / 1e6:.2f} M |"
+              f" {r['ms_per_object_b1']:.1f} | {r['ms_per_object_b32']:.1f} |"
+              f" {1000 / r['ms_per_object_b32']:.0f} | {r['train_samples_per_h']:,.0f} |"
+              f" {r['peak_rss_gb_infer']:.1f} / {r['peak_rss_gb_train']:.1f} GB |")
     print("\nSelective scan, forward + backward, batch 32, L 64, inner width 256, state 16:")
     for name, ms in scan.items():
         print(f"- {name}: {ms:.1f} ms")

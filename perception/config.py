@@ -91,7 +91,10 @@ class LossConfig:
     """Loss terms and weights (paper: 10, 10, 15, 2, 0.3)."""
 
     keypoint_losses: Literal["inkl", "agpose"] = "inkl"
-    """'inkl': L_surf + L_sep; 'agpose': AG-Pose's L_ocd + L_div."""
+    """'inkl': L_surf + L_sep; 'agpose': AG-Pose's L_ocd + L_div (weights 2 and 10 there)."""
+    chamfer: Literal["l2", "squared"] = "l2"
+    """'l2': AG-Pose's chamfer in metres and a smooth-L1 beta of 0.1, which the paper's
+    weights were set for; 'squared': the squared chamfer and beta 1 (the old losses)."""
     w_sep: float = 10.0
     w_surf: float = 10.0
     w_sim: float = 15.0

@@ -67,6 +67,10 @@ class TrainConfig:
     """Augmentation: random translation in [-x, x] per axis."""
     scale_range: tuple[float, float] = (0.8, 1.2)
     """Augmentation: random scale."""
+    colour_jitter: float = 0.2
+    """Augmentation: brightness and contrast within +-this, channel gains within +-1/4 of it."""
+    point_jitter_m: float = 0.001
+    """Augmentation: Gaussian noise (m, 1 sigma) on every observed point."""
     lying_weight: float = 1.0
     """Sampling weight of bottles and cans lying on their side, relative to the rest
     (8 % of the samples; at weight 1 a 7k-step run never learned them)."""
@@ -162,7 +166,8 @@ def make_batch(arrays: dict[str, np.ndarray], index: np.ndarray, n_points: int,
 
 
 def augment(batch: dict, config: TrainConfig, generator: torch.Generator) -> dict:
-    """Rotates, shifts and scales each object's points and ground truth together."""
+    """Rotates, shifts and scales each object's points and ground truth together; jitters the
+    points and the crop's colours (as AG-Pose's training does)."""
     b = batch["points"].shape[0]
     Ra = random_rotation(b, math.radians(config.max_rotation_deg), generator)
     lo, hi = config.scale_range
@@ -171,11 +176,30 @@ def augment(batch: dict, config: TrainConfig, generator: torch.Generator) -> dic
     t = batch["t"]
     local = batch["points"] - t.unsqueeze(1)
     out = dict(batch)
-    out["points"] = s * (local @ Ra.transpose(1, 2)) + (t + shift).unsqueeze(1)
+    noise = torch.randn(local.shape, generator=generator) * config.point_jitter_m
+    out["points"] = s * (local @ Ra.transpose(1, 2)) + (t + shift).unsqueeze(1) + noise
+    out["rgb"] = jitter_colours(batch["rgb"], config.colour_jitter, generator)
     out["R"] = Ra @ batch["R"]
     out["t"] = t + shift
     out["size"] = batch["size"] * s.view(b, 1)
     return out
+
+
+def jitter_colours(rgb: torch.Tensor, amount: float, generator: torch.Generator
+                   ) -> torch.Tensor:
+    """(B, C, C, 3) uint8 crops with a random brightness, contrast and colour cast each."""
+    if amount <= 0:
+        return rgb
+    b = rgb.shape[0]
+
+    def spread(*shape):
+        return 1 + (torch.rand(*shape, generator=generator) * 2 - 1) * amount
+
+    x = rgb.float()
+    mean = x.mean(dim=(1, 2, 3), keepdim=True)
+    gain = spread(b, 1, 1, 1) * (1 + (spread(b, 1, 1, 3) - 1) / 4)
+    x = (x - mean) * spread(b, 1, 1, 1) + mean  # contrast about the crop's mean
+    return (x * gain).round().clamp(0, 255).to(torch.uint8)
 
 
 def training_target_rotation(batch: dict, R_pred: torch.Tensor) -> torch.Tensor:

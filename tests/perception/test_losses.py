@@ -20,7 +20,7 @@ def _grid(n=4, spacing=0.02):
 def test_surface_loss_is_zero_when_keypoints_are_the_fps_points_and_grows_away():
     pts = _grid()
     kpts = pts.clone()  # every point is an FPS reference when n_fps = N
-    assert surface_loss(kpts, pts, n_fps=pts.shape[1]).item() < 1e-10
+    assert surface_loss(kpts, pts, n_fps=pts.shape[1]).item() < 1e-5  # cdist: ~0.01 mm off
     assert surface_loss(kpts + 0.01, pts, pts.shape[1]) > surface_loss(kpts + 0.005, pts,
                                                                         pts.shape[1]) > 0
 
@@ -28,16 +28,27 @@ def test_surface_loss_is_zero_when_keypoints_are_the_fps_points_and_grows_away()
 def test_separation_loss_falls_as_keypoints_spread_and_is_bounded_by_eps():
     tight, spread = _grid(spacing=0.01), _grid(spacing=0.03)
     assert separation_loss(spread, 2, 1e-3) < separation_loss(tight, 2, 1e-3)
-    torch.testing.assert_close(separation_loss(spread, 2, 1e-3), torch.tensor([1 / 0.03]))
+    assert separation_loss(spread, 2, 1e-3).item() == pytest.approx(1 / 0.03, rel=1e-2)
     collapsed = torch.zeros(1, 8, 3)
     assert separation_loss(collapsed, 2, 1e-3).item() == pytest.approx(1000.0)
 
 
+def test_coincident_keypoints_are_pushed_apart():
+    pair = torch.zeros(1, 4, 3, requires_grad=True)
+    separation_loss(pair, 1, 1e-5).sum().backward()
+    grads = pair.grad[0]
+    assert torch.all(grads.norm(dim=1) > 0)  # every keypoint gets a direction to move
+    assert not torch.allclose(grads[0], grads[1])
+
+
 def test_agpose_losses_have_their_optimum_too():
     pts = _grid()
-    assert ocd_loss(pts, pts).item() < 1e-10 < ocd_loss(pts + 0.01, pts).item()
+    assert ocd_loss(pts, pts).item() < 1e-5 < ocd_loss(pts + 0.01, pts).item()
+    assert ocd_loss(pts + torch.tensor([0.01, 0, 0]), pts).item() == pytest.approx(0.01, rel=1e-3)
     assert diversity_loss(_grid(spacing=0.02)).item() == 0.0
     assert diversity_loss(_grid(spacing=0.005)).item() > 0.0
+    # AG-Pose's normalisation: a coincident pair counts 1, whatever the margin.
+    assert diversity_loss(torch.zeros(1, 2, 3)).item() == pytest.approx(1.0)
 
 
 def test_nocs_targets_invert_the_pose():
