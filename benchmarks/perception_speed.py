@@ -67,8 +67,8 @@ def _child(preset: str, mode: str, precision: str) -> dict:
         steps, start = 0, None
         while steps < 4 or time.perf_counter() - start < 20.0:
             with autocast(cpu, precision):
-                out = model(*x)
-            loss = inkl_losses(out, R, t, s, n_fps=c.n_fps)["total"]
+                prediction = model(*x)
+            loss = inkl_losses(prediction, R, t, s, n_fps=c.n_fps)["total"]
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -172,9 +172,14 @@ class PointwiseFeatureEncoder(nn.Module):
         crop = rgb.shape[1]
         image = (rgb.permute(0, 3, 1, 2).float() / 255.0 - self.mean) / self.std
         fmap = self.rgb(image)
-        fmap = F.interpolate(fmap, size=(crop, crop), mode="bilinear", align_corners=False)
-        f_rgb = torch.gather(fmap.flatten(2), 2,
-                             pixel_index.unsqueeze(1).expand(-1, fmap.shape[1], -1))
+        # The feature map read bilinearly at each point's pixel centre: what upsampling the
+        # map to the crop size and gathering the pixel gives, without the full-size map
+        # (its backward was 8 % of a training step).
+        row, col = pixel_index // crop, pixel_index % crop
+        grid = torch.stack([(col.float() + 0.5) / crop, (row.float() + 0.5) / crop],
+                           dim=-1) * 2 - 1                                  # (B, N, 2) in [-1, 1]
+        f_rgb = F.grid_sample(fmap, grid.unsqueeze(1).to(fmap.dtype), mode="bilinear",
+                              padding_mode="border", align_corners=False).squeeze(2)
         centred = points - points.mean(dim=1, keepdim=True)
         f_geo = self.geometry(centred)
         e_pos = self.position(points)

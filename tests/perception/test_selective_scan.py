@@ -31,3 +31,10 @@ def test_backward_matches_autograd_of_the_reference():
     slow = torch.autograd.grad(selective_scan_reference(*args), args, grad)
     for a, b in zip(fast, slow, strict=True):
         torch.testing.assert_close(a, b)
+
+
+def test_the_forward_without_gradients_matches_the_one_kept_for_backward():
+    args = [t.detach() for t in _inputs(b=3, L=9, d=6, n=4, dtype=torch.float32)]
+    with torch.no_grad():
+        fast = selective_scan(*args)
+    torch.testing.assert_close(fast, SelectiveScan.apply(*args), rtol=1e-5, atol=1e-5)
