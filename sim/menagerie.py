@@ -62,7 +62,7 @@ def verify(root: Path | None = None) -> Path:
     if bad:
         raise MenagerieMissing(
             f"the Menagerie Panda under {robot_dir} is missing or altered ({len(bad)} files,"
-            f" e.g. {bad[0]}); run `make assets` (or `python -m sim.menagerie`) to provision it"
+            f" e.g. {bad[0]}); run `make setup` (or `python -m sim.menagerie`) to provision it"
         )
     return robot_dir
 
