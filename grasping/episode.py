@@ -9,6 +9,17 @@ execute with the mink controller through pre-grasp, approach, close, lift
 and hold, and score by the success rule. A picked object is parked on the
 floor beside the table; a failed one stays where it ended. One object's
 failure never ends the episode.
+
+Two ways through a scene:
+
+- `Episode.run`: every object once, in the clutter order (the single-object
+  grasp benchmark's first-attempt success);
+- `Episode.clear`: VGN's clearing round. Until the table is clear, no grasp
+  is found for any object left, or two attempts in a row fail; every
+  attempt starts from a fresh render and perception of the scene as it now
+  is, and a failed object stays and may be tried again (after the others:
+  the object that just failed goes to the back of the order). Reports GSR
+  (successes / attempts) and DR (objects removed / objects).
 """
 
 from __future__ import annotations
@@ -206,6 +217,63 @@ class Episode:
         results.append(result)
         return results
 
+    def on_table(self) -> list[int]:
+        """Ids of the objects still on the table (not picked, not knocked off it)."""
+        cfg = self.world.config
+        hx, hy, _ = cfg.table_half_extents
+        ids = []
+        for o in self.world.objects:
+            x, y, z = self.world.T_world_obj(o)[:3, 3]
+            if (o.id not in self.parked and abs(x - cfg.table_center_x) < hx and abs(y) < hy
+                    and z > 0.0):
+                ids.append(o.id)
+        return ids
+
+    def clear(self, max_attempts: int | None = None) -> ClearingRound:
+        """One clearing round (VGN's protocol); see the module docstring."""
+        n = len(self.world.objects)
+        limit = max_attempts if max_attempts is not None else 2 * n + 2
+        attempts: list[PickResult] = []
+        stopped, failed_last = "attempt limit", None
+        while len(attempts) < limit:
+            if not self.on_table():
+                stopped = "table clear"
+                break
+            start = time.perf_counter()
+            beliefs, raw = self.perceive()
+            order = [b for b in pick_order(list(beliefs.values()))
+                     if b.object_id in self.on_table()]
+            if failed_last is not None:  # the object that just failed goes to the back
+                order.sort(key=lambda b: b.object_id == failed_last)
+            result = self._first_graspable(order, beliefs, raw)
+            if result is None:
+                stopped = "no grasp found"
+                break
+            result.wall_s = time.perf_counter() - start
+            attempts.append(result)
+            failed_last = None if result.success else result.object_id
+            if len(attempts) >= 2 and not (attempts[-1].success or attempts[-2].success):
+                stopped = "two failures in a row"
+                break
+        return ClearingRound(self.seed, n, attempts, stopped)
+
+    def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict
+                         ) -> PickResult | None:
+        """Plans the objects in ``order`` and executes the first grasp found; None when no
+        object has one."""
+        for target in order:
+            others = [b for b in beliefs.values() if b.object_id != target.object_id]
+            grasp, _ = plan(target, others, self.world, self.config.planner)
+            self.last_grasp = grasp
+            if self.on_plan is not None:
+                self.on_plan(target, others, grasp)
+            if grasp is None:
+                continue
+            result = self.execute(grasp)
+            result.estimate = raw.get(target.object_id)
+            return result
+        return None
+
     def pick(self, target: ObjectBelief, others: list[ObjectBelief],
              estimate: dict | None) -> PickResult:
         obj = self.world.objects[target.object_id]
@@ -277,6 +345,35 @@ class Episode:
         self.renderer.close()
 
 
+@dataclass
+class ClearingRound:
+    """The attempts of one clearing round and why it stopped."""
+
+    seed: int
+    objects: int
+    attempts: list[PickResult]
+    stopped: str
+    """"table clear", "no grasp found", "two failures in a row" or "attempt limit"."""
+
+    @property
+    def removed(self) -> int:
+        return sum(r.success for r in self.attempts)
+
+    @property
+    def gsr(self) -> float:
+        """Grasp success rate: successes / attempts (1.0 with no attempt)."""
+        return self.removed / len(self.attempts) if self.attempts else 1.0
+
+    @property
+    def dr(self) -> float:
+        """Declutter rate: objects removed / objects in the scene."""
+        return self.removed / self.objects
+
+    def summary(self) -> dict:
+        return {**summary(self.attempts), "objects": self.objects, "removed": self.removed,
+                "gsr": self.gsr, "dr": self.dr, "stopped": self.stopped}
+
+
 def summary(results: list[PickResult]) -> dict:
     return {"attempted": len(results), "succeeded": sum(r.success for r in results),
             "clean": sum(r.clean and r.success for r in results)}
@@ -284,12 +381,19 @@ def summary(results: list[PickResult]) -> dict:
 
 @dataclass
 class EpisodeReport:
+    """report.json of `inkl-grasp pick` (DESIGN.md), for either way through a scene."""
+
     seed: int
     estimator: str
     picks: list[PickResult] = field(default_factory=list)
+    """Every attempt, in order, each with its reason."""
     world: dict = field(default_factory=dict)
     """How the world looked and was sensed (``{"textures": bool, "sensor": bool}``)."""
+    clearing: ClearingRound | None = None
+    """The clearing round the picks came from (None: every object once)."""
 
     def to_json(self) -> dict:
+        stats = self.clearing.summary() if self.clearing is not None else summary(self.picks)
         return {"seed": self.seed, "estimator": self.estimator, "world": self.world,
-                "picks": [p.to_json() for p in self.picks], "summary": summary(self.picks)}
+                "protocol": "clear" if self.clearing is not None else "once",
+                "picks": [p.to_json() for p in self.picks], "summary": stats}

@@ -27,7 +27,7 @@ from grasping.episode import Episode, OracleEstimator
 from grasping.planner import candidate_grasps
 from perception.estimators import load_estimator
 from scenes.instance import parse_categories
-from scenes.layout import MAX_OBJECTS, sample_layout
+from scenes.layout import LAYOUTS, MAX_OBJECTS
 from sim.preview import colourise_depth, colourise_instances
 from sim.sensor import SensorModel
 from sim.viewer import GT_COLOR, PRED_COLOR, SceneView, nocs_error_colours
@@ -52,6 +52,8 @@ class LiveConfig:
     """First scene's object count."""
     scene: str | None = None
     """A scene file for the first scene (instead of seed and objects)."""
+    layout: str = "spread"
+    """First scene's layout: spread, packed or pile."""
     textures: bool = True
     """Textured objects, tables and floors (off: flat colours)."""
     sensor: bool = True
@@ -72,8 +74,8 @@ class LiveApp:
             self.world = World.from_scene_file(config.scene, config.seed,
                                                config.world_config(config.seed))
         else:
-            self.world = World.build(sample_layout(config.seed, config.objects),
-                                     config.world_config(config.seed))
+            self.world = World.from_layout(config.seed, config.objects, layout=config.layout,
+                                           config=config.world_config(config.seed))
         self.scene_seed = config.seed
         self.server = viser.ViserServer(host=config.host, port=config.port, verbose=False)
         self.server.gui.configure_theme(dark_mode=False)
@@ -102,6 +104,7 @@ class LiveApp:
             self.objects_in = gui.add_number("objects", initial_value=self.config.objects,
                                              step=1)
             self.categories_in = gui.add_text("categories", initial_value="")
+            self.layout_in = gui.add_dropdown("layout", LAYOUTS, initial_value=self.config.layout)
             gui.add_button("new scene").on_click(lambda _: self.actions.put("new"))
         with gui.add_folder("Pick"):
             self.estimator_in = gui.add_dropdown("estimator", ESTIMATORS,
@@ -161,7 +164,8 @@ class LiveApp:
         self.set_status("building the scene...")
         if self.episode is not None:
             self.episode.close()
-        self.world = World.build(sample_layout(seed, n, cats), self.config.world_config(seed))
+        self.world = World.from_layout(seed, n, cats, layout=self.layout_in.value,
+                                       config=self.config.world_config(seed))
         self.scene_seed = seed
         self.view.set_world(self.world)
         self.counters = {"attempted": 0, "succeeded": 0}
@@ -212,8 +216,14 @@ class LiveApp:
         self.set_status(f"{last.category}: {'picked' if last.success else last.reason}")
 
     def _pick_all(self) -> None:
-        while len(self.episode.attempted) < len(self.world.objects):
-            self._pick()
+        """A clearing round (VGN's protocol) of what is left on the table."""
+        self._sync_estimator()
+        self.set_status("clearing the table...")
+        cleared = self.episode.clear()
+        self.counters["attempted"] += len(cleared.attempts)
+        self.counters["succeeded"] += cleared.removed
+        self.set_status(f"cleared {cleared.removed} of {len(self.world.objects)}"
+                        f" ({cleared.stopped})")
 
     # -- drawing ------------------------------------------------------------------------
     def _tick(self) -> None:

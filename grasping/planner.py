@@ -35,8 +35,9 @@ is also tried with the closing axis flipped by 180 deg (the same grasp for a
 parallel gripper); the flip that turns the wrist less is kept, which avoided
 an IK local minimum at a joint limit in the measurements.
 
-Clutter rule: pick the object nearest to the robot base first, so the arm
-never reaches over an object that is still to be picked.
+Clutter rule (`pick_order`): objects resting on others first, then the
+object nearest to the robot base, so the arm seldom reaches over an object
+that is still to be picked.
 """
 
 from __future__ import annotations
@@ -281,7 +282,7 @@ def _fit(pose: np.ndarray, feature_width: float, target: ObjectBelief, seen_requ
 def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[ObjectBelief],
            config: PlannerConfig) -> bool:
     """Hand clear of the table and other objects at the grasp and along the approach."""
-    for s in (0.0, 0.5, 1.0):
+    for s in (0.0, 0.25, 0.5, 0.75, 1.0):  # the hand is 6 cm deep: no gap along the way
         p = pose.copy()
         p[:3, 3] -= s * config.pre_grasp_offset_m * pose[:3, 2]
         boxes = hand_boxes(p, opening)
@@ -336,6 +337,25 @@ def _flipped(grasp: Grasp) -> Grasp:
                  grasp.opening, grasp.source, grasp.object_id)
 
 
+ON_TOP_M = 0.02
+"""An object whose lowest seen point and estimated box bottom are both this far above the
+table rests on another (a back-row object in a pack shows no bottom, but its box does)."""
+_CORNERS = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
+
+
+def resting_on_another(b: ObjectBelief) -> bool:
+    """Whether an object's seen points and its estimated box both stand clear of the table."""
+    if b.points_world is None or not len(b.points_world):
+        return False
+    box_bottom = float((_CORNERS * b.size @ b.T_world_obj[:3, :3].T)[:, 2].min()
+                       + b.T_world_obj[2, 3])
+    return float(np.percentile(b.points_world[:, 2], 2)) > ON_TOP_M and box_bottom > ON_TOP_M
+
+
 def pick_order(beliefs: list[ObjectBelief]) -> list[ObjectBelief]:
-    """The clutter rule: nearest to the robot base (the world origin) first."""
-    return sorted(beliefs, key=lambda b: float(np.linalg.norm(b.T_world_obj[:2, 3])))
+    """The clutter rule: objects resting on others first (taking one from under another
+    would topple it), then nearest to the robot base (the world origin) first, so the arm
+    seldom reaches over an object still to be picked."""
+
+    return sorted(beliefs, key=lambda b: (not resting_on_another(b),
+                                          float(np.linalg.norm(b.T_world_obj[:2, 3]))))

@@ -22,7 +22,6 @@ from perception.preprocess import InvalidObject, prepare_object
 from scenes.errors import UserError
 from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
 from scenes.instance import LYING_CATEGORIES, SYMMETRIC_CATEGORIES, category_id
-from scenes.layout import sample_layout
 
 FORMAT_VERSION = 1
 ARRAYS = ("points", "rgb", "pixel_index", "nocs", "R", "t", "size", "category", "symmetric",
@@ -55,6 +54,9 @@ class GenConfig:
     """Apply the sensor models (depth noise, RGB exposure and noise)."""
     textures: bool = True
     """Textured objects, tables and floors (off: flat colours)."""
+    layout: str = "spread"
+    """Scene layout: spread, packed, pile, or mix (each scene draws one: half spread, a
+    quarter packed, a quarter pile)."""
     min_points: int = 64
     """Objects with fewer valid depth pixels (mostly hidden) are left out of the data."""
 
@@ -95,7 +97,8 @@ def generate(config: GenConfig, out: str | Path, progress: bool = True) -> list[
         last = min(first + config.frames_per_shard, config.frames)
         for frame, world, view in iter_frames(config.split, range(first, last),
                                               config.views_per_scene, config.max_objects,
-                                              config.depth_noise, config.textures):
+                                              config.depth_noise, config.textures,
+                                              config.layout):
             samples += _collect(rows, world, view, frame, config,
                                 np.random.default_rng(frame_seed(config.split, frame) + 1))
             bar.update(1)
@@ -107,8 +110,20 @@ def generate(config: GenConfig, out: str | Path, progress: bool = True) -> list[
     return [shard_path(out, k) for k in range(n_shards)]
 
 
+LAYOUT_MIX = (("spread", 0.5), ("packed", 0.25), ("pile", 0.25))
+"""The layouts of ``layout="mix"`` and their shares of the scenes."""
+
+
+def scene_layout(layout: str, rng: np.random.Generator) -> str:
+    """The layout of one scene: ``layout`` itself, or drawn from `LAYOUT_MIX` for "mix"."""
+    if layout != "mix":
+        return layout
+    names, shares = zip(*LAYOUT_MIX, strict=True)
+    return str(rng.choice(names, p=shares))
+
+
 def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects: int = 6,
-                sensor: bool = True, textures: bool = True):
+                sensor: bool = True, textures: bool = True, layout: str = "spread"):
     """Yields (frame index, world, rendered view) for each frame of ``frames``.
 
     Frames are grouped by ``views_per_scene``: a scene is built (its look:
@@ -130,8 +145,10 @@ def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects
         rng = np.random.default_rng(frame_seed(split, frame))
         n_objects = int(rng.integers(1, max_objects + 1))
         seed = frame_seed(split, frame)
-        world = World.build(sample_layout(seed % (1 << 30), n_objects, split=split),
-                            WorldConfig(textures=textures, look_seed=seed))
+        # Only "mix" draws its layout from rng: single-layout data keeps its frames.
+        world = World.from_layout(seed % (1 << 30), n_objects, split=split,
+                                  layout=scene_layout(layout, rng),
+                                  config=WorldConfig(textures=textures, look_seed=seed))
         world.randomize_appearance(rng)
         with FrameRenderer(world) as renderer:
             for _ in range(min(views_per_scene, frames.stop - frame)):

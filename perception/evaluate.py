@@ -27,12 +27,14 @@ def frame_detections(world, view) -> tuple[list, list[Detection]]:
 
 
 def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
-             progress: bool = True, sensor: bool = True, textures: bool = True) -> dict:
+             progress: bool = True, sensor: bool = True, textures: bool = True,
+             layout: str = "spread", max_objects: int = 6) -> dict:
     """Metrics JSON of DESIGN.md for ``estimator`` on ``frames`` rendered frames.
 
     Objects with fewer than ``min_points`` valid depth pixels (hidden by others)
     are left out, as in the training data. ``sensor`` and ``textures`` choose the
-    world (both on: the one users see); the summary's ``world`` says which.
+    world (both on: the one users see), ``layout`` the scenes (of 1 to ``max_objects``
+    objects); the summary's ``world`` says which.
     """
     from perception.baseline import GeometricBaseline
     from perception.data import iter_frames
@@ -44,7 +46,8 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
     split_network = table is not None and table.enabled
     invalid = 0
     start = time.perf_counter()
-    views = iter_frames(split, range(frames), sensor=sensor, textures=textures)
+    views = iter_frames(split, range(frames), max_objects=max_objects, sensor=sensor,
+                        textures=textures, layout=layout)
     for _, world, view in tqdm(views, total=frames, unit="frame", disable=not progress,
                                desc=f"eval-pose {split}"):
         objects, dets = frame_detections(world, view)
@@ -81,7 +84,7 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
     summary = summarise(results["model"])
     summary.update(estimator=getattr(estimator, "name", type(estimator).__name__),
                    split=split, frames=frames, invalid_estimates=invalid,
-                   world={"textures": textures, "sensor": sensor},
+                   world={"textures": textures, "sensor": sensor, "layout": layout},
                    baseline=summarise(results["baseline"]),
                    **({"network_only": summarise(results["network"])} if split_network else {}),
                    oracle={"note": ORACLE_NOTE, **summarise(results["oracle"])["mean"]},
@@ -97,7 +100,8 @@ def report(summary: dict, checkpoint: str | Path | None) -> str:
     refined = " + table refinement" if network else ""
     world = summary.get("world", {})
     looks = ", ".join([("textured" if world.get("textures", True) else "flat colours"),
-                       ("sensor noise" if world.get("sensor", True) else "perfect images")])
+                       ("sensor noise" if world.get("sensor", True) else "perfect images"),
+                       f"{world.get('layout', 'spread')} scenes"])
     return "\n\n".join([
         f"World: {looks}; {summary['n_objects']} objects of the {summary['split']} split.",
         markdown_table(summary, f"{summary['estimator']}{refined} ({checkpoint})"),

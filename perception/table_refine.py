@@ -32,11 +32,13 @@ plane (`perception.table`), an estimate is corrected in these cases:
 
 An estimate outside these cases is left as the network gave it, and so is
 an upright one with too few depth points to measure and every estimate of
-a frame whose table plane cannot be fitted. It assumes
-objects rest on the table, as the scenes build them; an object stacked on
-another would get the wrong height (turn the refinement off for such
-scenes). The refinement reads only the depth and the masks, never ground
-truth.
+a frame whose table plane cannot be fitted. So is an object that does not
+rest on the table (one on top of others in a pile): where both its lowest
+seen point and the bottom of the network's box are more than
+``off_table_m`` above the plane, nothing is snapped to the table. (Either
+alone is not enough: a pack's back row shows no bottom, and the network's
+box may sink a little.) The refinement reads only the depth and the masks,
+never ground truth.
 """
 
 from __future__ import annotations
@@ -75,6 +77,9 @@ class TableRefineConfig:
     """Mug handle within this of the estimated x: take the yaw from the handle."""
     handle_margin_m: float = 0.012
     """Points this far outside the fitted mug body count as handle."""
+    off_table_m: float = 0.015
+    """An object whose lowest seen point and estimated bottom are both this far above the
+    table rests on something else: it is left as the network gave it."""
 
 
 MIN_PART_POINTS = 10
@@ -184,6 +189,19 @@ def _snap_to_handle(R, t, size, points, plane: TablePlane, top: float,
     return turn_onto(x, x_handle) @ R, body + (size[0] - size[2]) / 2 * x_handle
 
 
+CORNERS = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
+
+
+def _off_table(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
+               margin: float) -> bool:
+    """Whether the estimate and its points both say the object is ``margin`` above the table."""
+    if len(points) < MIN_POINTS:
+        return False
+    seen_bottom = float(np.percentile(plane.height(points), 2))
+    box_bottom = float(plane.height(CORNERS * estimate.size @ estimate.R.T + estimate.t).min())
+    return seen_bottom > margin and box_bottom > margin
+
+
 def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
                     config: TableRefineConfig) -> PoseEstimate:
     """One estimate refined against the table; ``points`` (N, 3) are its masked depth points."""
@@ -191,6 +209,8 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         return estimate
     n = plane.normal
     R, t, size = estimate.R, estimate.t, estimate.size.copy()
+    if _off_table(estimate, points, plane, config.off_table_m):
+        return estimate
     tilt = _angle_deg(R[:, 1], n)
     if estimate.category in LYING_CATEGORIES and abs(90.0 - tilt) < config.lying_deg:
         y = R[:, 1] - (R[:, 1] @ n) * n

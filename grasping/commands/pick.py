@@ -25,6 +25,9 @@ class Pick(SceneArgs):
     """Write video.mp4 of the default camera."""
     record: Path | None = None
     """Also save a viser scene recording (.viser) of the episode."""
+    protocol: Literal["clear", "once"] = "clear"
+    """clear: VGN's clearing round (until the table is clear, no grasp is found, or two
+    attempts in a row fail; failed objects may be tried again); once: every object once."""
 
     def run(self) -> None:
         import json
@@ -52,10 +55,11 @@ class Pick(SceneArgs):
                           seed=self.seed)
         if recorder:
             recorder.attach(episode)
-        results = episode.run()
+        clearing = episode.clear() if self.protocol == "clear" else None
+        results = clearing.attempts if clearing is not None else episode.run()
         episode.close()
-        report = EpisodeReport(self.seed, self.estimator, results,
-                               self.world_record()).to_json()
+        report = EpisodeReport(self.seed, self.estimator, results, self.world_record(),
+                               clearing).to_json()
         ensure_writable_dir(self.out)
         atomic_write_text(self.out / "report.json", json.dumps(report, indent=1))
         if self.video and episode.frames:
@@ -77,5 +81,9 @@ class Pick(SceneArgs):
                   f" {(r.grasp or {}).get('source', '-')} | {'yes' if r.clean else 'no'} |"
                   f" {r.wall_s:.1f} |")
         s = report["summary"]
+        if clearing is not None:
+            print(f"cleared {s['removed']}/{s['objects']} objects in {s['attempted']} attempts"
+                  f" (GSR {100 * s['gsr']:.0f} %, DR {100 * s['dr']:.0f} %; stopped:"
+                  f" {s['stopped']})")
         print(f"{s['succeeded']}/{s['attempted']} picked -> {self.out / 'report.json'}"
               + (f", {self.out / 'video.mp4'}" if self.video else ""))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from sim.commands.scene import WorldFlags
 
@@ -25,6 +26,8 @@ class View(WorldFlags):
     """Checkpoint folder for inkl-pose (default: the shipped one)."""
     scene: Path | None = None
     """A scene file for the first scene."""
+    layout: Literal["spread", "packed", "pile"] = "spread"
+    """First scene's layout (the GUI chooses the next ones)."""
 
     def run(self) -> None:
         from grasping.live import LiveApp, LiveConfig
@@ -32,7 +35,8 @@ class View(WorldFlags):
         app = LiveApp(LiveConfig(host=self.host, port=self.port, seed=self.seed,
                                  objects=self.objects,
                                  scene=str(self.scene) if self.scene else None,
-                                 textures=self.textures, sensor=self.depth_noise),
+                                 layout=self.layout, textures=self.textures,
+                                 sensor=self.depth_noise),
                       self.checkpoint)
         print(f"inkl-grasp viewer at {app.url()}  (Ctrl-C stops it)", flush=True)
         try:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from perception.config import Device, Precision
 from scenes.errors import UserError
@@ -21,6 +22,10 @@ class EvalPose(WorldFlags):
     """Held-out split to render frames from."""
     frames: int = 600
     """Rendered frames (about 3.5 objects each)."""
+    layout: Literal["spread", "packed", "pile", "mix"] = "spread"
+    """Scene layout of the frames."""
+    max_objects: int = 6
+    """Scenes hold 1 to this many objects (at most 12)."""
     checkpoint: Path | None = None
     """Checkpoint folder (default: the shipped one)."""
     device: Device = "auto"
@@ -37,10 +42,13 @@ class EvalPose(WorldFlags):
 
         if self.frames < 1:
             raise UserError(f"--frames must be at least 1, got {self.frames}")
+        if not 1 <= self.max_objects <= 12:
+            raise UserError(f"--max-objects must be 1-12, got {self.max_objects}")
         check_writable_file(self.out)
         est = load_estimator("inkl-pose", self.checkpoint, self.device, self.precision)
         summary = evaluate(est, self.frames, self.split, sensor=self.depth_noise,
-                           textures=self.textures)
+                           textures=self.textures, layout=self.layout,
+                           max_objects=self.max_objects)
         summary["checkpoint"] = str(est.checkpoint)
         self.out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.out, json.dumps(summary, indent=1))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from scenes.errors import UserError
 from scenes.splits import Split
@@ -25,16 +26,24 @@ class GenData(WorldFlags):
     """Camera viewpoints per built scene."""
     crop_size: int = 64
     """Side (px) of the RGB crop stored per object (the paper preset uses 224)."""
+    layout: Literal["spread", "packed", "pile", "mix"] = "spread"
+    """Scene layout; mix: each scene draws one (half spread, a quarter packed, a quarter
+    pile)."""
+    max_objects: int = 6
+    """Scenes hold 1 to this many objects (at most 12)."""
 
     def run(self) -> None:
         from perception.data import GenConfig, generate
 
         if self.frames < 1:
             raise UserError(f"--frames must be at least 1, got {self.frames}")
+        if not 1 <= self.max_objects <= 12:
+            raise UserError(f"--max-objects must be 1-12, got {self.max_objects}")
         start = time.perf_counter()
         config = GenConfig(split=self.split, frames=self.frames,
                            views_per_scene=self.views_per_scene, crop_size=self.crop_size,
-                           depth_noise=self.depth_noise, textures=self.textures)
+                           depth_noise=self.depth_noise, textures=self.textures,
+                           layout=self.layout, max_objects=self.max_objects)
         shards = generate(config, self.out)
         print(f"{len(shards)} shards of {self.split} data in {self.out}"
               f" ({time.perf_counter() - start:.0f} s)")

@@ -40,6 +40,27 @@ def _check_floor(name: str, estimator_for, floor: int) -> None:
     assert all(r.reason for r in results if not r.success)  # every failure is named
 
 
+CLUTTER_SEEDS = (0, 1)
+CLUTTER_FLOOR = 6  # objects removed of 8 (two packed rounds of 4), shipped estimator
+
+
+@pytest.mark.slow
+def test_the_shipped_checkpoint_clears_packed_scenes_above_its_floor():
+    """Clutter as the field measures it: clearing rounds of packed scenes, estimated poses."""
+    from grasping.episode import Episode
+
+    estimator = load_estimator("inkl-pose", None)
+    removed, attempts = 0, 0
+    for seed in CLUTTER_SEEDS:
+        world = World.from_layout(seed, 4, layout="packed", config=WorldConfig(look_seed=seed))
+        episode = Episode(world, estimator, seed=seed)
+        cleared = episode.clear()
+        episode.close()
+        removed, attempts = removed + cleared.removed, attempts + len(cleared.attempts)
+    print(f"packed clearing regression: {removed}/8 removed in {attempts} attempts")
+    assert removed >= CLUTTER_FLOOR
+
+
 @pytest.mark.slow
 def test_oracle_picks_every_category():
     _check_floor("oracle", OracleEstimator, ORACLE_FLOOR)

@@ -169,3 +169,18 @@ def test_an_upright_can_is_centred_on_the_circle_of_its_side():
     assert bottle.refinement == "upright"
     moved = bottle.t - (t + off)
     assert np.linalg.norm(moved - (moved @ UP) * UP) < 1e-9  # it moves along the normal only
+
+
+def test_an_object_resting_on_another_is_not_pulled_down_to_the_table():
+    """In a pile: the box stands 6 cm up (on something); both its seen bottom and the
+    network's box say so, and the network's estimate is kept."""
+    R, t, size, points = camera_scene(np.random.default_rng(4))
+    lift = 0.06 * UP
+    net = PoseEstimate("camera", turn(UP, 5) @ R, t + lift + 0.005, size, 1.0)
+    out = refine_estimate(net, points + lift, TABLE, CONFIG)
+    assert out.refinement == "" and np.array_equal(out.t, net.t)
+    # A back-row object whose bottom is hidden still rests on the table: refined.
+    hidden = points[TABLE.height(points) > 0.03]
+    on_table = refine_estimate(PoseEstimate("camera", turn(UP, 5) @ R, t, size, 1.0), hidden,
+                               TABLE, CONFIG)
+    assert on_table.refinement.startswith("upright")

@@ -1,0 +1,108 @@
+"""Clutter as the field measures it: clearing rounds per layout and object count.
+
+    python -m benchmarks.clutter                                   # packed 5, pile 5, pile 10
+    python -m benchmarks.clutter --rows pile:10 --rounds 20 --estimators inkl-pose,oracle
+
+Each round (VGN's protocol, `grasping.episode.Episode.clear`) clears one
+scene of test-split instances in the world users see (textured, the sensor
+on): scene seeds 0..R-1 per row, the same scenes for every estimator. GSR =
+successes / attempts over all rounds of a row, DR = objects removed /
+objects, averaged over rounds; attempts per round and why rounds stopped are
+printed beside them.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+from collections import Counter  # noqa: E402
+
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from sim.commands.scene import WorldFlags  # noqa: E402
+
+
+def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str, cache: dict,
+                   flags: WorldFlags = WorldFlags()):
+    """One clearing round; returns its `ClearingRound` (or the layout error's message)."""
+    from grasping.episode import Episode, OracleEstimator
+    from perception.estimators import load_estimator
+    from sim.world import World
+
+    world = World.from_layout(seed, n_objects, layout=layout,
+                              config=flags.world_config(seed))
+    if estimator_name == "oracle":
+        estimator = OracleEstimator(world)
+    else:
+        if estimator_name not in cache:
+            cache[estimator_name] = load_estimator(estimator_name)
+        estimator = cache[estimator_name]
+    episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed)
+    try:
+        return episode.clear()
+    finally:
+        episode.close()
+
+
+def row_table(results: dict) -> str:
+    lines = ["| layout, objects | estimator | GSR % | DR % | attempts / round | rounds |"
+             " stopped because |", "|---|---|---|---|---|---|---|"]
+    for (layout, n, name), rounds in results.items():
+        attempts = sum(len(r.attempts) for r in rounds)
+        removed = sum(r.removed for r in rounds)
+        gsr = 100 * removed / max(attempts, 1)
+        dr = 100 * np.mean([r.dr for r in rounds])
+        stops = ", ".join(f"{k} {v}" for k, v in Counter(r.stopped for r in rounds).items())
+        lines.append(f"| {layout}, {n} | {name} | {gsr:.1f} | {dr:.1f} |"
+                     f" {attempts / len(rounds):.1f} | {len(rounds)} | {stops} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rows", default="packed:5,pile:5,pile:10",
+                        help="layout:objects, comma-separated")
+    parser.add_argument("--rounds", type=int, default=20, help="scenes (rounds) per row")
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--estimators", default="inkl-pose,inkl-pose-network,oracle,geometric")
+    parser.add_argument("--no-textures", action="store_true", help="flat-coloured world")
+    parser.add_argument("--no-depth-noise", action="store_true",
+                        help="perfect images (no depth noise, no RGB sensor model)")
+    args = parser.parse_args()
+    flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
+    rows = [(r.split(":")[0], int(r.split(":")[1])) for r in args.rows.split(",")]
+    names = args.estimators.split(",")
+    seeds = range(args.first_seed, args.first_seed + args.rounds)
+    cache: dict = {}
+    results: dict = {}
+    reasons: dict = {}
+    start = time.perf_counter()
+    with tqdm(total=len(rows) * len(names) * len(seeds), unit="round",
+              desc="clutter") as bar:
+        for layout, n in rows:
+            for name in names:
+                rounds = []
+                for seed in seeds:
+                    rounds.append(clearing_round(layout, n, seed, name, cache, flags))
+                    bar.update(1)
+                results[(layout, n, name)] = rounds
+                reasons[(layout, n, name)] = Counter(a.reason for r in rounds
+                                                     for a in r.attempts if not a.success)
+    world = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
+                       ("sensor noise" if flags.depth_noise
+                        else "perfect images (easier world)")])
+    print(f"# Clutter benchmark: clearing rounds (test-split instances; {world};"
+          f" seeds {seeds.start}-{seeds.stop - 1}; {time.perf_counter() - start:.0f} s)\n")
+    print(row_table(results))
+    print("\nFailed attempts by reason:")
+    for key, counter in reasons.items():
+        print(f"- {key[0]} {key[1]}, {key[2]}: {dict(counter) or 'none'}")
+
+
+if __name__ == "__main__":
+    main()
