@@ -22,26 +22,34 @@ import time  # noqa: E402
 from collections import Counter  # noqa: E402
 
 import numpy as np  # noqa: E402
-from tqdm import tqdm  # noqa: E402
 
 from sim.commands.scene import WorldFlags  # noqa: E402
+from sim.parallel import ParallelError, Parallelism, run_tasks  # noqa: E402
+
+_ESTIMATORS: dict = {}
+"""Learned estimators a process has loaded (every round of a run reuses one)."""
 
 
-def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str, cache: dict,
+def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
                    flags: WorldFlags = WorldFlags()):
-    """One clearing round; returns its `ClearingRound` (or the layout error's message)."""
+    """One clearing round, its `ClearingRound` (a Ray task); the layout's error message
+    (a str) when the scene cannot be built (a pile that never settles)."""
     from grasping.episode import Episode, OracleEstimator
     from perception.estimators import load_estimator
+    from scenes.layout import LayoutError
     from sim.world import World
 
-    world = World.from_layout(seed, n_objects, layout=layout,
-                              config=flags.world_config(seed))
+    try:
+        world = World.from_layout(seed, n_objects, layout=layout,
+                                  config=flags.world_config(seed))
+    except LayoutError as err:
+        return str(err)
     if estimator_name == "oracle":
         estimator = OracleEstimator(world)
     else:
-        if estimator_name not in cache:
-            cache[estimator_name] = load_estimator(estimator_name)
-        estimator = cache[estimator_name]
+        if estimator_name not in _ESTIMATORS:
+            _ESTIMATORS[estimator_name] = load_estimator(estimator_name)
+        estimator = _ESTIMATORS[estimator_name]
     episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed)
     try:
         return episode.clear()
@@ -52,12 +60,18 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str, 
 def row_table(results: dict) -> str:
     lines = ["| layout, objects | estimator | GSR % | DR % | attempts / round | rounds |"
              " stopped because |", "|---|---|---|---|---|---|---|"]
-    for (layout, n, name), rounds in results.items():
+    for (layout, n, name), all_rounds in results.items():
+        rounds = [r for r in all_rounds if not isinstance(r, str)]
+        skipped = len(all_rounds) - len(rounds)
+        if not rounds:
+            lines.append(f"| {layout}, {n} | {name} | - | - | - | 0 | {skipped} not built |")
+            continue
         attempts = sum(len(r.attempts) for r in rounds)
         removed = sum(r.removed for r in rounds)
         gsr = 100 * removed / max(attempts, 1)
         dr = 100 * np.mean([r.dr for r in rounds])
         stops = ", ".join(f"{k} {v}" for k, v in Counter(r.stopped for r in rounds).items())
+        stops += f", {skipped} scenes not built" if skipped else ""
         lines.append(f"| {layout}, {n} | {name} | {gsr:.1f} | {dr:.1f} |"
                      f" {attempts / len(rounds):.1f} | {len(rounds)} | {stops} |")
     return "\n".join(lines)
@@ -73,31 +87,35 @@ def main() -> None:
     parser.add_argument("--no-textures", action="store_true", help="flat-coloured world")
     parser.add_argument("--no-depth-noise", action="store_true",
                         help="perfect images (no depth noise, no RGB sensor model)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local Ray worker processes (default: this process)")
+    parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
     args = parser.parse_args()
     flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
+    try:
+        parallelism = Parallelism(args.workers, args.ray_address)
+    except ParallelError as err:
+        raise SystemExit(f"benchmarks.clutter: error: {err}") from None
     rows = [(r.split(":")[0], int(r.split(":")[1])) for r in args.rows.split(",")]
     names = args.estimators.split(",")
     seeds = range(args.first_seed, args.first_seed + args.rounds)
-    cache: dict = {}
-    results: dict = {}
-    reasons: dict = {}
+    keys = [(layout, n, name, seed) for layout, n in rows for name in names for seed in seeds]
     start = time.perf_counter()
-    with tqdm(total=len(rows) * len(names) * len(seeds), unit="round",
-              desc="clutter") as bar:
-        for layout, n in rows:
-            for name in names:
-                rounds = []
-                for seed in seeds:
-                    rounds.append(clearing_round(layout, n, seed, name, cache, flags))
-                    bar.update(1)
-                results[(layout, n, name)] = rounds
-                reasons[(layout, n, name)] = Counter(a.reason for r in rounds
-                                                     for a in r.attempts if not a.success)
+    run = run_tasks(clearing_round, [(layout, n, seed, name, flags)
+                                     for layout, n, name, seed in keys],
+                    parallelism, desc="clutter", unit="round")
+    results: dict = {}
+    for (layout, n, name, _), cleared in zip(keys, run.results, strict=True):
+        results.setdefault((layout, n, name), []).append(cleared)
+    reasons = {key: Counter(a.reason for r in rounds if not isinstance(r, str)
+                            for a in r.attempts if not a.success)
+               for key, rounds in results.items()}
     world = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
                        ("sensor noise" if flags.depth_noise
                         else "perfect images (easier world)")])
     print(f"# Clutter benchmark: clearing rounds (test-split instances; {world};"
-          f" seeds {seeds.start}-{seeds.stop - 1}; {time.perf_counter() - start:.0f} s)\n")
+          f" seeds {seeds.start}-{seeds.stop - 1}; {time.perf_counter() - start:.0f} s,"
+          f" {run.retries} retried)\n")
     print(row_table(results))
     print("\nFailed attempts by reason:")
     for key, counter in reasons.items():

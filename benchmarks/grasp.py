@@ -7,6 +7,8 @@ Single-object scenes: one object of the category, test-split instances,
 scene seeds 0..N-1. Clutter: scenes of 4-5 objects of all categories; the
 share of objects picked. Wall time per pick covers perceive + plan + execute.
 The real-time factor is simulated time over wall time of the whole run.
+``--workers N`` runs the scenes on N local Ray workers (``--ray-address``: a
+cluster); every scene is a function of its seed, so the tables are the same.
 """
 
 from __future__ import annotations
@@ -23,30 +25,27 @@ import numpy as np  # noqa: E402
 
 from scenes.instance import CATEGORIES  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
+from sim.parallel import ParallelError, Parallelism, run_tasks  # noqa: E402
+
+_ESTIMATORS: dict = {}
+"""Learned estimators a process has loaded (every scene of a run reuses one)."""
 
 
-def make_estimator(name: str, world, checkpoint=None):
-    from grasping.episode import OracleEstimator
-
-    if name == "oracle":
-        return OracleEstimator(world)
-    from perception.estimators import load_estimator
-
-    return load_estimator(name, checkpoint)
-
-
-def run_scene(seed: int, n_objects: int, categories, estimator_name: str, cache: dict,
+def run_scene(seed: int, n_objects: int, categories, estimator_name: str,
               flags: WorldFlags = WorldFlags()):
-    from grasping.episode import Episode
+    """One scene, every object picked once: (results, simulated s, wall s). A Ray task."""
+    from grasping.episode import Episode, OracleEstimator
+    from perception.estimators import load_estimator
     from scenes.layout import sample_layout
     from sim.world import World
 
     world = World.build(sample_layout(seed, n_objects, categories), flags.world_config(seed))
-    if estimator_name == "oracle" or estimator_name not in cache:
-        cache[estimator_name] = make_estimator(estimator_name, world)
-    estimator = cache[estimator_name]
     if estimator_name == "oracle":
-        estimator.world = world
+        estimator = OracleEstimator(world)
+    else:
+        if estimator_name not in _ESTIMATORS:
+            _ESTIMATORS[estimator_name] = load_estimator(estimator_name)
+        estimator = _ESTIMATORS[estimator_name]
     episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed)
     start_sim, start = world.data.time, time.perf_counter()
     results = episode.run()
@@ -75,19 +74,38 @@ def main() -> None:
     parser.add_argument("--no-textures", action="store_true", help="flat-coloured world")
     parser.add_argument("--no-depth-noise", action="store_true",
                         help="perfect images (no depth noise, no RGB sensor model)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local Ray worker processes (default: this process)")
+    parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
     args = parser.parse_args()
     cats = args.categories.split(",")
-    cache: dict = {}
     flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
+    try:
+        parallelism = Parallelism(args.workers, args.ray_address)
+    except ParallelError as err:
+        raise SystemExit(f"benchmarks.grasp: error: {err}") from None
+    names = args.estimators.split(",")
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    # Every scene a task, split by seed: the same scenes, the same results, any workers.
+    tasks = ([("single", name, cat, seed) for name in names for cat in cats for seed in seeds]
+             + [("clutter", name, None, 1000 + k) for name in names
+                for k in range(args.clutter_scenes)])
+    args_list = [(seed, 1, (cat,), name, flags) if kind == "single"
+                 else (seed, 4 + (seed - 1000) % 2, None, name, flags)
+                 for kind, name, cat, seed in tasks]
+    start = time.perf_counter()
+    run = run_tasks(run_scene, args_list, parallelism, desc="grasp", unit="scene")
+    outcome = dict(zip(tasks, run.results, strict=True))
     world = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
                        ("sensor noise" if flags.depth_noise else "perfect images (easier world)")])
-    print(f"# Grasp benchmark (test-split instances; success per DESIGN.md; {world})\n")
-    for name in args.estimators.split(","):
+    print(f"# Grasp benchmark (test-split instances; success per DESIGN.md; {world};"
+          f" {time.perf_counter() - start:.0f} s, {run.retries} retried)\n")
+    for name in names:
         per_cat, reasons, walls = defaultdict(list), defaultdict(int), []
         sim_s = wall_s = 0.0
         for cat in cats:
-            for seed in range(args.first_seed, args.first_seed + args.seeds):
-                results, s, w = run_scene(seed, 1, (cat,), name, cache, flags)
+            for seed in seeds:
+                results, s, w = outcome[("single", name, cat, seed)]
                 sim_s, wall_s = sim_s + s, wall_s + w
                 for r in results:
                     per_cat[cat].append(r.success)
@@ -101,7 +119,7 @@ def main() -> None:
             picked, objects, c_walls = 0, 0, []
             c_reasons = defaultdict(int)
             for k in range(args.clutter_scenes):
-                results, _, _ = run_scene(1000 + k, 4 + k % 2, None, name, cache, flags)
+                results, _, _ = outcome[("clutter", name, None, 1000 + k)]
                 picked += sum(r.success for r in results)
                 objects += len(results)
                 c_walls += [r.wall_s for r in results]

@@ -10,18 +10,17 @@ written to a temporary file and renamed: it is either whole or absent.
 from __future__ import annotations
 
 import json
-import time
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from perception.preprocess import InvalidObject, prepare_object
 from scenes.errors import UserError
 from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
 from scenes.instance import LYING_CATEGORIES, SYMMETRIC_CATEGORIES, category_id
+from sim.parallel import Parallelism, run_tasks
 
 FORMAT_VERSION = 1
 ARRAYS = ("points", "rgb", "pixel_index", "nocs", "R", "t", "size", "category", "symmetric",
@@ -71,8 +70,13 @@ def shard_path(out: Path, index: int) -> Path:
     return out / f"shard_{index:05d}.npz"
 
 
-def generate(config: GenConfig, out: str | Path, progress: bool = True) -> list[Path]:
-    """Renders ``config.frames`` frames into shards under ``out``, skipping complete shards."""
+def generate(config: GenConfig, out: str | Path, progress: bool = True,
+             parallelism: Parallelism = Parallelism()) -> list[Path]:
+    """Renders ``config.frames`` frames into shards under ``out``, skipping complete shards.
+
+    With ``parallelism`` the shards are rendered by Ray workers; every shard is a
+    function of its frame indices alone, so the files are the same whoever renders them.
+    """
     out = ensure_writable_dir(out)
     meta_path = out / "meta.json"
     meta = {"format": FORMAT_VERSION, **asdict(config)}
@@ -86,28 +90,31 @@ def generate(config: GenConfig, out: str | Path, progress: bool = True) -> list[
     atomic_write_text(meta_path, json.dumps(meta, indent=1))
     n_shards = -(-config.frames // config.frames_per_shard)
     todo = [k for k in range(n_shards) if not _shard_complete(shard_path(out, k))]
-    total = sum(min(config.frames_per_shard, config.frames - k * config.frames_per_shard)
-                for k in todo)
-    bar = tqdm(total=total, unit="frame", disable=not progress,
-               desc=f"gen-data {config.split}")
-    start, samples = time.perf_counter(), 0
-    for k in todo:
-        rows: dict[str, list] = {name: [] for name in ARRAYS}
-        first = k * config.frames_per_shard
-        last = min(first + config.frames_per_shard, config.frames)
-        for frame, world, view in iter_frames(config.split, range(first, last),
-                                              config.views_per_scene, config.max_objects,
-                                              config.depth_noise, config.textures,
-                                              config.layout):
-            samples += _collect(rows, world, view, frame, config,
-                                np.random.default_rng(frame_seed(config.split, frame) + 1))
-            bar.update(1)
-            rate = (frame + 1 - first) / max(time.perf_counter() - start, 1e-9)
-            bar.set_postfix(samples=samples, fps=f"{rate:.1f}")
-        _write_shard(shard_path(out, k), rows)
-        start = time.perf_counter()
-    bar.close()
+    frames = [len(_shard_frames(config, k)) for k in todo]
+    run = run_tasks(render_shard, [(config, str(out), k) for k in todo], parallelism,
+                    desc=f"gen-data {config.split}", unit="frame", weights=frames,
+                    progress=progress)
+    if run.retries:
+        print(f"gen-data: {run.retries} shard(s) were rendered again after a worker died")
     return [shard_path(out, k) for k in range(n_shards)]
+
+
+def _shard_frames(config: GenConfig, k: int) -> range:
+    first = k * config.frames_per_shard
+    return range(first, min(first + config.frames_per_shard, config.frames))
+
+
+def render_shard(config: GenConfig, out: str, k: int) -> int:
+    """Renders shard ``k`` of ``config`` into ``out`` (atomically); returns its samples."""
+    rows: dict[str, list] = {name: [] for name in ARRAYS}
+    samples = 0
+    for frame, world, view in iter_frames(config.split, _shard_frames(config, k),
+                                          config.views_per_scene, config.max_objects,
+                                          config.depth_noise, config.textures, config.layout):
+        samples += _collect(rows, world, view, frame, config,
+                            np.random.default_rng(frame_seed(config.split, frame) + 1))
+    _write_shard(shard_path(Path(out), k), rows)
+    return samples
 
 
 LAYOUT_MIX = (("spread", 0.5), ("packed", 0.25), ("pile", 0.25))
@@ -195,7 +202,21 @@ def _write_shard(path: Path, rows: dict[str, list]) -> None:
               "category": np.int8, "symmetric": bool, "handle_visible": bool, "frame": np.int32,
               "object_id": np.int16, "instance_seed": np.int64}
     arrays = {name: np.asarray(rows[name], dtype=dtypes[name]) for name in ARRAYS}
-    atomic_write(path, lambda tmp: np.savez_compressed(tmp, **arrays))
+    atomic_write(path, lambda tmp: _savez_fixed(tmp, arrays))
+
+
+def _savez_fixed(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """``np.savez_compressed`` with fixed zip timestamps: the same arrays, the same bytes
+    (numpy stamps each entry with the time of writing)."""
+    import io
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name, array in arrays.items():
+            buffer = io.BytesIO()
+            np.lib.format.write_array(buffer, np.asanyarray(array), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, buffer.getvalue())
 
 
 def _shard_complete(path: Path) -> bool:

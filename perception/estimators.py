@@ -11,6 +11,7 @@ the simulated world and so does not live here.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from scenes.errors import UserError
@@ -40,3 +41,16 @@ def load_estimator(name: str, checkpoint: str | Path | None = None, device: str 
     return PoseEstimator.from_checkpoint(
         checkpoint, table=TableRefineConfig(enabled=name == "inkl-pose"), device=device,
         precision=precision)
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """An estimator by name and checkpoint: what a worker process needs to load it."""
+
+    name: str = "inkl-pose"
+    checkpoint: str | None = None
+    device: str = "cpu"
+    precision: str = "fp32"
+
+    def load(self):
+        return load_estimator(self.name, self.checkpoint, self.device, self.precision)

@@ -9,13 +9,15 @@ pass: the table shows what the network does and what the refinement adds.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from perception.metrics import ObjectResult, evaluate_object, markdown_table, summarise
+from perception.estimators import EstimatorSpec
+from perception.metrics import evaluate_object, markdown_table, summarise
 from perception.types import Detection
+from sim.parallel import Parallelism, run_tasks
 
 ORACLE_NOTE = "ground-truth poses through the metric code: must read 100"
 
@@ -26,33 +28,93 @@ def frame_detections(world, view) -> tuple[list, list[Detection]]:
     return objects, [Detection(view.mask(o.id), o.category) for o in objects]
 
 
+FRAMES_PER_TASK = 24
+"""Frames one evaluation task renders and scores: a multiple of the views per scene, so
+the chunks group frames into scenes as one serial pass does."""
+_ESTIMATORS: dict = {}
+"""Estimators a worker process has loaded, by spec: every task of a run reuses one."""
+
+
+@dataclass(frozen=True)
+class EvalSetup:
+    """What every chunk of an evaluation renders and scores (picklable, for Ray workers)."""
+
+    split: str = "test"
+    min_points: int = 64
+    sensor: bool = True
+    textures: bool = True
+    layout: str = "spread"
+    max_objects: int = 6
+
+
 def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
              progress: bool = True, sensor: bool = True, textures: bool = True,
-             layout: str = "spread", max_objects: int = 6) -> dict:
+             layout: str = "spread", max_objects: int = 6,
+             parallelism: Parallelism = Parallelism()) -> dict:
     """Metrics JSON of DESIGN.md for ``estimator`` on ``frames`` rendered frames.
 
     Objects with fewer than ``min_points`` valid depth pixels (hidden by others)
     are left out, as in the training data. ``sensor`` and ``textures`` choose the
     world (both on: the one users see), ``layout`` the scenes (of 1 to ``max_objects``
-    objects); the summary's ``world`` says which.
+    objects); the summary's ``world`` says which. ``estimator`` is an estimator, or an
+    `EstimatorSpec` that each worker loads when the chunks run on Ray (``parallelism``);
+    either way the chunks' results join in frame order, so the numbers are the same.
     """
+    setup = EvalSetup(split, min_points, sensor, textures, layout, max_objects)
+    chunks = [range(k, min(k + FRAMES_PER_TASK, frames))
+              for k in range(0, frames, FRAMES_PER_TASK)]
+    if not parallelism.serial and not isinstance(estimator, EstimatorSpec):
+        raise TypeError("evaluating on Ray workers needs an EstimatorSpec they can load")
+    start = time.perf_counter()
+    run = run_tasks(evaluate_chunk, [(estimator, setup, c) for c in chunks], parallelism,
+                    desc=f"eval-pose {split}", unit="frame",
+                    weights=[len(c) for c in chunks], progress=progress)
+    parts = run.results
+    results = {k: [r for part in parts for r in part[k]]
+               for k in ("model", "network", "baseline", "oracle")}
+    est = _loaded(estimator)
+    split_network = _splits_network(est)
+    summary = summarise(results["model"])
+    summary.update(estimator=getattr(est, "name", type(est).__name__),
+                   split=split, frames=frames,
+                   invalid_estimates=sum(part["invalid"] for part in parts),
+                   world={"textures": textures, "sensor": sensor, "layout": layout},
+                   baseline=summarise(results["baseline"]),
+                   **({"network_only": summarise(results["network"])} if split_network else {}),
+                   oracle={"note": ORACLE_NOTE, **summarise(results["oracle"])["mean"]},
+                   seconds=time.perf_counter() - start, retries=run.retries)
+    return summary
+
+
+def _loaded(estimator):
+    """The estimator itself, or the one an `EstimatorSpec` names (loaded once a process)."""
+    if not isinstance(estimator, EstimatorSpec):
+        return estimator
+    if estimator not in _ESTIMATORS:
+        _ESTIMATORS[estimator] = estimator.load()
+    return _ESTIMATORS[estimator]
+
+
+def _splits_network(estimator) -> bool:
+    table = getattr(estimator, "table", None)
+    return table is not None and table.enabled
+
+
+def evaluate_chunk(estimator, setup: EvalSetup, frames: range) -> dict:
+    """Per-object results of the frames ``frames`` (one evaluation task)."""
     from perception.baseline import GeometricBaseline
     from perception.data import iter_frames
 
+    estimator = _loaded(estimator)
     baseline = GeometricBaseline()
-    results: dict[str, list[ObjectResult]] = {"model": [], "network": [], "baseline": [],
-                                               "oracle": []}
-    table = getattr(estimator, "table", None)
-    split_network = table is not None and table.enabled
-    invalid = 0
-    start = time.perf_counter()
-    views = iter_frames(split, range(frames), max_objects=max_objects, sensor=sensor,
-                        textures=textures, layout=layout)
-    for _, world, view in tqdm(views, total=frames, unit="frame", disable=not progress,
-                               desc=f"eval-pose {split}"):
+    results: dict = {"model": [], "network": [], "baseline": [], "oracle": [], "invalid": 0}
+    split_network = _splits_network(estimator)
+    views = iter_frames(setup.split, frames, max_objects=setup.max_objects,
+                        sensor=setup.sensor, textures=setup.textures, layout=setup.layout)
+    for _, world, view in views:
         objects, dets = frame_detections(world, view)
         keep = [i for i, o in enumerate(objects)
-                if int((view.mask(o.id) & (view.depth > 0)).sum()) >= min_points]
+                if int((view.mask(o.id) & (view.depth > 0)).sum()) >= setup.min_points]
         objects, dets = [objects[i] for i in keep], [dets[i] for i in keep]
         if not objects:
             continue
@@ -71,7 +133,7 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
         for name, frame_estimates in estimates.items():
             for o, e, gt in zip(objects, frame_estimates, truths, strict=True):
                 if not e.valid:
-                    invalid += name == "model"
+                    results["invalid"] += name == "model"
                     # An invalid estimate is a miss at every threshold.
                     e_pose = (np.eye(3), np.zeros(3), np.full(3, 1e-6))
                 else:
@@ -81,15 +143,7 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
         for o, gt in zip(objects, truths, strict=True):
             results["oracle"].append(evaluate_object(o.category, gt, gt,
                                                      view.handle_visible.get(o.id, True)))
-    summary = summarise(results["model"])
-    summary.update(estimator=getattr(estimator, "name", type(estimator).__name__),
-                   split=split, frames=frames, invalid_estimates=invalid,
-                   world={"textures": textures, "sensor": sensor, "layout": layout},
-                   baseline=summarise(results["baseline"]),
-                   **({"network_only": summarise(results["network"])} if split_network else {}),
-                   oracle={"note": ORACLE_NOTE, **summarise(results["oracle"])["mean"]},
-                   seconds=time.perf_counter() - start)
-    return summary
+    return results
 
 
 def report(summary: dict, checkpoint: str | Path | None) -> str:

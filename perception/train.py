@@ -255,8 +255,12 @@ def validate(model: INKLPose, arrays: dict, n_points: int, limit: int, batch_siz
 
 def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Path | None = None,
           model_config: ModelConfig | None = None, loss_config: LossConfig = LossConfig(),
-          progress: bool = True, command: str = "") -> Path:
-    """Trains (or resumes) a run in ``out``; returns the folder of the last checkpoint."""
+          progress: bool = True, command: str = "", init: str | Path | None = None) -> Path:
+    """Trains (or resumes) a run in ``out``; returns the folder of the last checkpoint.
+
+    A new run starts from ``init``'s weights when given (fine-tuning: the optimizer and
+    the schedule start afresh); a run that exists in ``out`` resumes and ignores it.
+    """
     torch.set_num_threads(config.threads)
     device = resolve_device(config.device)
     group = ProcessGroup.from_env(device)
@@ -278,6 +282,10 @@ def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Pat
             raise DeviceError(f"{out} was trained by {state.get('world_size', 1)} processes;"
                               f" resume it with the same number (torchrun --nproc-per-node"
                               f" {state.get('world_size', 1)}), not {group.world_size}")
+    elif init is not None:  # a new run that starts from another run's weights
+        model, _ = load_checkpoint(init)
+        model.train()
+        state = None
     else:
         model = INKLPose(model_config or preset(config.preset))
         state = None

@@ -1,7 +1,7 @@
 """Dropping a pile: the objects of a ``pile`` layout fall one after another and settle.
 
-VGN's and GIGA's pile scenes, in this world: each object starts parked on the
-floor beside the table; in turn it is lifted to its drop pose (a random
+VGN's and GIGA's pile scenes, in this world: the arm turns aside, each object
+starts parked on the floor beside the table; in turn it is lifted to its drop pose (a random
 orientation, its lowest point 10-30 cm above the highest object near its drop
 point, or the table), let go, and stepped until everything rests. A pile that
 keeps moving after `PILE_SETTLE_S`, or loses an object off the table, is
@@ -17,10 +17,12 @@ from scipy.spatial.transform import Rotation
 
 from scenes.layout import LayoutError
 
-PILE_SETTLE_S = 4.0
+PILE_SETTLE_S = 6.0
 """Simulated time (s) each drop may take to come to rest."""
-REST_SPEED = 2e-3
-"""Largest object speed (m/s; rad/s x 0.1 m) that counts as at rest."""
+REST_SPEED = 0.02
+"""Largest object speed (m/s; rad/s x 0.1 m) that counts as at rest in a pile: a can
+rolling slowly over a bowl (0.1 rad/s) would take tens of seconds to stop; it is stopped
+(its velocity zeroed) once the pile is down."""
 NEAR_M = 0.15
 """Objects whose centre lies this close (m, in the plane) to a drop point raise its height."""
 
@@ -46,6 +48,7 @@ def drop_pile(world) -> float:
     """
     model, data = world.model, world.data
     dropped = [o for o in world.objects if o.placement.dropped]
+    stow_arm(world)
     total = 0.0
     for obj in dropped:
         p = obj.placement
@@ -66,7 +69,21 @@ def drop_pile(world) -> float:
         if not _on_table(world, obj):
             raise PileError(f"object {obj.id} ({obj.category}) fell off the table when the"
                             " pile was dropped")
+    data.qvel[:] = 0.0  # what still creeps, stops
+    world.home()  # back over the pile, which now lies below the hand
     return total
+
+
+def stow_arm(world) -> None:
+    """Turns the arm's base joint a quarter turn, holding it there: at home the hand hangs
+    40 cm over the pile's region, where falling objects would land on it."""
+    if not world.has_robot:
+        return
+    q = world.data.qpos[world.arm_qpos_adr].copy()
+    q[0] += np.pi / 2
+    world.data.qpos[world.arm_qpos_adr] = q
+    world.data.ctrl[:len(q)] = q
+    mujoco.mj_forward(world.model, world.data)
 
 
 def _settle(world, obj) -> float:
@@ -78,7 +95,7 @@ def _settle(world, obj) -> float:
             return t
     raise PileError(f"the pile did not settle within {PILE_SETTLE_S:.0f} s after object"
                     f" {obj.id} ({obj.category}) was dropped (still moving at"
-                    f" {world.max_object_speed():.2f} m/s)")
+                    f" {world.max_object_speed():.3f} m/s)")
 
 
 def _xy(world, obj) -> np.ndarray:

@@ -9,11 +9,11 @@ from typing import Literal
 from perception.config import Device, Precision
 from scenes.errors import UserError
 from scenes.splits import Split
-from sim.commands.scene import WorldFlags
+from sim.commands.scene import ParallelFlags, WorldFlags
 
 
 @dataclass
-class EvalPose(WorldFlags):
+class EvalPose(WorldFlags, ParallelFlags):
     """NOCS metrics of the estimator, the geometric baseline and an oracle on rendered frames."""
 
     out: Path
@@ -36,7 +36,7 @@ class EvalPose(WorldFlags):
     def run(self) -> None:
         import json
 
-        from perception.estimators import load_estimator
+        from perception.estimators import EstimatorSpec
         from perception.evaluate import evaluate, report
         from scenes.files import atomic_write_text, check_writable_file
 
@@ -45,11 +45,18 @@ class EvalPose(WorldFlags):
         if not 1 <= self.max_objects <= 12:
             raise UserError(f"--max-objects must be 1-12, got {self.max_objects}")
         check_writable_file(self.out)
-        est = load_estimator("inkl-pose", self.checkpoint, self.device, self.precision)
-        summary = evaluate(est, self.frames, self.split, sensor=self.depth_noise,
-                           textures=self.textures, layout=self.layout,
-                           max_objects=self.max_objects)
+        parallelism = self.parallelism()
+        spec = EstimatorSpec("inkl-pose", str(self.checkpoint) if self.checkpoint else None,
+                             "cpu" if not parallelism.serial else self.device, self.precision)
+        est = spec.load()  # here too: a bad checkpoint is named before any worker starts
+        summary = evaluate(spec if not parallelism.serial else est, self.frames, self.split,
+                           sensor=self.depth_noise, textures=self.textures,
+                           layout=self.layout, max_objects=self.max_objects,
+                           parallelism=parallelism)
         summary["checkpoint"] = str(est.checkpoint)
+        if summary["retries"]:
+            print(f"eval-pose: {summary['retries']} chunk(s) were run again after a worker"
+                  " died")
         self.out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.out, json.dumps(summary, indent=1))
         table = report(summary, est.checkpoint)

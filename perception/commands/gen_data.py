@@ -9,11 +9,11 @@ from typing import Literal
 
 from scenes.errors import UserError
 from scenes.splits import Split
-from sim.commands.scene import WorldFlags
+from sim.commands.scene import ParallelFlags, WorldFlags
 
 
 @dataclass
-class GenData(WorldFlags):
+class GenData(WorldFlags, ParallelFlags):
     """Render per-object training samples into compressed, resumable shards."""
 
     out: Path
@@ -39,11 +39,12 @@ class GenData(WorldFlags):
             raise UserError(f"--frames must be at least 1, got {self.frames}")
         if not 1 <= self.max_objects <= 12:
             raise UserError(f"--max-objects must be 1-12, got {self.max_objects}")
+        parallelism = self.parallelism()  # checks --workers before anything is written
         start = time.perf_counter()
         config = GenConfig(split=self.split, frames=self.frames,
                            views_per_scene=self.views_per_scene, crop_size=self.crop_size,
                            depth_noise=self.depth_noise, textures=self.textures,
                            layout=self.layout, max_objects=self.max_objects)
-        shards = generate(config, self.out)
+        shards = generate(config, self.out, parallelism=parallelism)
         print(f"{len(shards)} shards of {self.split} data in {self.out}"
               f" ({time.perf_counter() - start:.0f} s)")

@@ -41,6 +41,11 @@ class Train:
     """Steps from the lowest to the highest cyclical learning rate."""
     lying_weight: float = 1.0
     """Sampling weight of bottles and cans lying on their side, relative to the rest."""
+    init: Path | None = None
+    """Start a new run from this checkpoint's weights (e.g. perception/checkpoints/cpu);
+    the optimizer starts afresh. Unused when RUN already holds a run."""
+    chamfer: Literal["l2", "squared"] = "l2"
+    """Chamfer of L_surf and L_sim: AG-Pose's in metres (l2), or squared (the old losses)."""
     device: Device = "auto"
     """cpu, cuda, or auto (a GPU when torch sees one)."""
     precision: Precision = "fp32"
@@ -60,7 +65,8 @@ class Train:
                              lr_half_cycle=self.lr_half_cycle, lying_weight=self.lying_weight,
                              device=self.device, precision=self.precision)
         last = train(config, self.data, self.out, self.val, loss_config=LossConfig(
-            w_sep=self.w_sep), command="inkl-grasp " + " ".join(sys.argv[1:]))
+            w_sep=self.w_sep, chamfer=self.chamfer), command="inkl-grasp " + " ".join(sys.argv[1:]),
+            init=self.init)
         print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")
 
 

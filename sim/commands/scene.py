@@ -40,6 +40,21 @@ class WorldFlags:
         return {"textures": self.textures, "sensor": self.depth_noise}
 
 
+@dataclass(kw_only=True)
+class ParallelFlags:
+    """Where a heavy command's tasks run (`sim.parallel`)."""
+
+    workers: int | None = None
+    """Run on a local Ray instance with this many worker processes (default: this process)."""
+    ray_address: str | None = None
+    """Run on an existing Ray cluster instead (HOST:PORT, as `ray start --head` prints)."""
+
+    def parallelism(self):
+        from sim.parallel import Parallelism
+
+        return Parallelism(self.workers, self.ray_address)
+
+
 @dataclass
 class SceneArgs(WorldFlags):
     """Which scene to build, and how it looks and is sensed."""

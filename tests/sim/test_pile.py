@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from grasping.cli import main
-from sim.pile import PileError
+from sim.pile import REST_SPEED, PileError
 from sim.world import World, WorldConfig
 
 
@@ -12,7 +12,7 @@ def pile():
 
 
 def test_a_pile_settles_on_the_table_with_objects_on_their_sides_and_on_each_other(pile):
-    assert pile.max_object_speed() < 2e-3
+    assert pile.max_object_speed() < REST_SPEED  # a pile may creep, slowly
     heights, tilted = [], 0
     for obj in pile.objects:
         T = pile.T_world_obj(obj)
