@@ -48,6 +48,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps
+from grasping.seen_grasps import seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 # Hand volumes in the TCP frame (centre, half extents): palm, and one finger
@@ -230,12 +231,14 @@ def _wrist_turn(T_world_tcp: np.ndarray, T_home: np.ndarray) -> float:
 
 def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: np.ndarray,
                      config: PlannerConfig = PlannerConfig()) -> list[Grasp]:
-    """World grasps of ``target`` that pass the geometric filters (1-3), best first."""
+    """World grasps of ``target`` that pass the geometric filters (1-3), best first: the
+    category's canonical grasps posed by the estimate, and top-down grasps over the seen
+    top (`grasping.seen_grasps`), ranked below them."""
     points = None
     if target.points_world is not None and len(target.points_world):
         T = target.T_world_obj
         points = (target.points_world - T[:3, 3]) @ T[:3, :3]
-    out = []
+    poses = []  # (name, world pose, feature width, prior)
     table_up = target.T_world_obj[2, :3]  # world +z in the canonical frame
     for g in canonical_grasps(target.category, target.size, points, table_up):
         if g.T_obj_tcp[1, 2] < -TOP_DOWN_COS and target.T_world_obj[2, 1] > TOP_DOWN_COS:
@@ -243,28 +246,45 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
             pose = _down_to_seen_top(_levelled(target.T_world_obj) @ g.T_obj_tcp, target)
         else:
             pose = target.T_world_obj @ g.T_obj_tcp
-        if pose[2, 2] > config.max_approach_up:
-            continue
-        flipped = pose @ FLIP
-        if _wrist_turn(flipped, T_home) < _wrist_turn(pose, T_home):
-            pose = flipped
-        for shift in CLOSING_SHIFTS_M:
-            shifted = pose.copy()
-            shifted[:3, 3] += shift * pose[:3, 1]
-            fit = _fit(shifted, g.width, target, points is not None, config)
-            if fit is None:
-                continue
-            width, opening = fit
-            if abs(shift) > (opening - width) / 2 - 0.003:
-                continue  # the feature would no longer sit between the open fingers (3 mm)
-            if not _clear(shifted, opening, target, others, config):
-                continue
-            score = (g.prior + 0.3 * float(-pose[2, 2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi
-                     - 5.0 * abs(shift))
-            out.append(Grasp(shifted, width, config.pre_grasp_offset_m, score, opening, g.name,
-                             target.object_id))
-            break
+        poses.append((g.name, pose, g.width, g.prior))
+    for name, pose, prior in seen_top_grasps(target.points_world):
+        # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
+        poses.append((name, pose, GRIPPER_OPENING_M, prior))
+    out = []
+    for name, pose, feature_width, prior in poses:
+        grasp = _filtered(name, pose, feature_width, prior, target, others, T_home, config,
+                          seen_required=points is not None)
+        if grasp is not None:
+            out.append(grasp)
     return sorted(out, key=lambda gr: -gr.score)
+
+
+def _filtered(name: str, pose: np.ndarray, feature_width: float, prior: float,
+              target: ObjectBelief, others: list[ObjectBelief], T_home: np.ndarray,
+              config: PlannerConfig, seen_required: bool) -> Grasp | None:
+    """The grasp at ``pose`` after filters 1-3 (slid along its closing axis when that makes
+    it fit and clear), scored; None when no slide passes."""
+    if pose[2, 2] > config.max_approach_up:
+        return None
+    flipped = pose @ FLIP
+    if _wrist_turn(flipped, T_home) < _wrist_turn(pose, T_home):
+        pose = flipped
+    for shift in CLOSING_SHIFTS_M:
+        shifted = pose.copy()
+        shifted[:3, 3] += shift * pose[:3, 1]
+        fit = _fit(shifted, feature_width, target, seen_required, config)
+        if fit is None:
+            continue
+        width, opening = fit
+        if abs(shift) > (opening - width) / 2 - 0.003:
+            continue  # the feature would no longer sit between the open fingers (3 mm)
+        if not _clear(shifted, opening, target, others, config):
+            continue
+        score = (prior + 0.3 * float(-pose[2, 2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi
+                 - 5.0 * abs(shift))
+        return Grasp(shifted, width, config.pre_grasp_offset_m, score, opening, name,
+                     target.object_id)
+    return None
 
 
 def _fit(pose: np.ndarray, feature_width: float, target: ObjectBelief, seen_required: bool,

@@ -23,6 +23,10 @@ REST_SPEED = 0.02
 """Largest object speed (m/s; rad/s x 0.1 m) that counts as at rest in a pile: a can
 rolling slowly over a bowl (0.1 rad/s) would take tens of seconds to stop; it is stopped
 (its velocity zeroed) once the pile is down."""
+REACH_X = (0.26, 0.78)
+REACH_Y = 0.40
+"""Where a pile's objects must come to rest (m): the pick area and a little more, within
+the Panda's reach from above. An object that bounces or rolls beyond is dropped again."""
 NEAR_M = 0.15
 """Objects whose centre lies this close (m, in the plane) to a drop point raise its height."""
 
@@ -69,6 +73,10 @@ def drop_pile(world) -> float:
         if not _on_table(world, obj):
             raise PileError(f"object {obj.id} ({obj.category}) fell off the table when the"
                             " pile was dropped")
+        x, y = world.data.xpos[obj.body_id][:2]
+        if not (REACH_X[0] <= x <= REACH_X[1] and abs(y) <= REACH_Y):
+            raise PileError(f"object {obj.id} ({obj.category}) rolled out of the arm's reach"
+                            f" (to x {x:.2f} m, y {y:.2f} m) when the pile was dropped")
     data.qvel[:] = 0.0  # what still creeps, stops
     world.home()  # back over the pile, which now lies below the hand
     return total

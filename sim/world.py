@@ -173,7 +173,7 @@ class World:
     @classmethod
     def from_layout(cls, seed: int, n_objects: int, categories=None, split: str = "test",
                     layout: str = "spread", config: WorldConfig = WorldConfig(),
-                    retries: int = 4) -> World:
+                    retries: int = 8) -> World:
         """The world of a drawn layout (`scenes.layout.sample_layout`), settled; a pile that
         loses an object or does not settle is dropped again from another draw, up to
         ``retries`` times, then refused with the last reason."""

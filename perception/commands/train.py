@@ -39,6 +39,10 @@ class Train:
     """Weight of the separation loss (paper: 10; see perception/losses.py on units)."""
     lr_half_cycle: int = 2000
     """Steps from the lowest to the highest cyclical learning rate."""
+    lr_max: float = 5e-4
+    """Highest cyclical learning rate (paper: 5e-4; the lowest is 2e-5)."""
+    val_every: int = 500
+    """Steps between validations on --val."""
     lying_weight: float = 1.0
     """Sampling weight of bottles and cans lying on their side, relative to the rest."""
     init: Path | None = None
@@ -62,7 +66,8 @@ class Train:
                                 " write one with `inkl-grasp gen-data --out`")
         config = TrainConfig(preset=self.preset, hours=self.hours, max_steps=self.max_steps,
                              batch_size=self.batch_size, seed=self.seed, threads=self.threads,
-                             lr_half_cycle=self.lr_half_cycle, lying_weight=self.lying_weight,
+                             lr_half_cycle=self.lr_half_cycle, lr_max=self.lr_max,
+                             val_every=self.val_every, lying_weight=self.lying_weight,
                              device=self.device, precision=self.precision)
         last = train(config, self.data, self.out, self.val, loss_config=LossConfig(
             w_sep=self.w_sep, chamfer=self.chamfer), command="inkl-grasp " + " ".join(sys.argv[1:]),

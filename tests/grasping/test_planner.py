@@ -105,9 +105,25 @@ def test_grasps_that_would_close_on_nothing_seen_are_dropped():
     size = np.array([0.054, 0.12, 0.054])
     assert candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, points),
                             [], HOME)
-    # The estimate puts the can 10 cm from where its points are.
-    assert candidate_grasps(ObjectBelief(0, "can", upright(0.6, 0.0, 0.0, 0.06), size, points),
-                            [], HOME) == []
+    # The estimate puts the can 10 cm from where its points are: no grasp of the estimate
+    # is left, only the ones read off the points themselves, over them.
+    off = candidate_grasps(ObjectBelief(0, "can", upright(0.6, 0.0, 0.0, 0.06), size, points),
+                           [], HOME)
+    assert off and all(g.source == "seen-top" for g in off)
+    assert all(np.linalg.norm(g.T_world_tcp[:2, 3] - [0.5, 0.0]) < 0.01 for g in off)
+
+
+def test_seen_top_grasps_come_down_on_the_top_of_what_is_seen():
+    from grasping.seen_grasps import seen_top_grasps
+
+    points = _cylinder_points([0.5, 0.1, 0.0], 0.027, 0.12)
+    grasps = seen_top_grasps(points)
+    assert len(grasps) == 12
+    for _, pose, _ in grasps:
+        np.testing.assert_allclose(pose[:3, 2], [0, 0, -1])  # straight down
+        assert abs(pose[2, 3] - (points[:, 2].max() - 0.02)) < 0.005
+        assert abs(pose[:3, 1] @ [0, 0, 1]) < 1e-9  # closing horizontally
+    assert seen_top_grasps(points[:10]) == []
 
 
 def test_open_fingers_must_land_beside_the_target_not_on_it():

@@ -1,0 +1,47 @@
+"""Top-down grasps read off an object's observed points alone.
+
+The canonical grasps of `grasping.grasps` assume an object standing up or
+lying as the spread layout lays it; in a pile a mug lies on its side, a
+camera on its back, a bowl upside down, and their canonical grasps all come
+from below or through the table. What any parallel gripper can still try is
+the top of what it sees: straight down over the highest part of the object,
+closing across it in one of several horizontal directions, with the fingers
+2 cm below the top. The planner runs these through the same width, collision
+and reachability checks as the canonical grasps and ranks them below those
+(`SEEN_PRIOR`), so they matter where the category's grasps find nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from grasping.grasps import tcp_pose
+
+SEEN_PRIOR = 0.4
+"""Preference of a seen-points grasp: below every canonical grasp's."""
+TOP_LAYER_M = 0.03
+"""The top layer: observed points within this of the highest one."""
+DEPTH_M = 0.02
+"""How far below the seen top the TCP goes."""
+MIN_POINTS = 30
+"""Fewer observed points than this give no grasp."""
+
+
+def seen_top_grasps(points_world: np.ndarray | None, directions: int = 12
+                    ) -> list[tuple[str, np.ndarray, float]]:
+    """(name, world TCP pose (4, 4), prior) of top-down grasps over the observed top.
+
+    Args:
+        points_world: (N, 3) the object's observed points, world frame (z up).
+    """
+    if points_world is None or len(points_world) < MIN_POINTS:
+        return []
+    z = points_world[:, 2]
+    top = float(np.percentile(z, 98))
+    layer = points_world[z > top - TOP_LAYER_M]
+    centre = np.median(layer[:, :2], axis=0)
+    height = top - float(np.percentile(z, 2))
+    position = np.array([*centre, top - min(DEPTH_M, 0.5 * height)])
+    down = np.array([0.0, 0.0, -1.0])
+    return [("seen-top", tcp_pose(position, down, [np.cos(a), np.sin(a), 0.0]), SEEN_PRIOR)
+            for a in np.linspace(0, np.pi, directions, endpoint=False)]
