@@ -95,36 +95,53 @@ class TrainConfig:
 
 
 class ShardPool:
-    """The training samples in memory, growing as new complete shards appear.
+    """The training samples of one or more gen-data folders in memory, growing as new
+    complete shards appear.
 
-    Under torchrun a process holds the shards whose index is its rank modulo the world
-    size; the shard count must then be a multiple of the world size.
+    Folders must agree on what a sample is (points and crop size). Under torchrun a process
+    holds the shards whose index is its rank modulo the world size; each folder's shard
+    count must then be a multiple of the world size.
     """
 
-    def __init__(self, folder: str | Path, rank: int = 0, world_size: int = 1):
-        self.folder = Path(folder)
-        self.meta = read_meta(folder)
+    FRAME_STRIDE = 100_000_000
+    """Frame ids of folder k are offset by k times this: frames of two folders stay apart."""
+
+    def __init__(self, folders: str | Path | list, rank: int = 0, world_size: int = 1):
+        self.folders = [Path(f) for f in (folders if isinstance(folders, list | tuple)
+                                           else [folders])]
+        self.meta = read_meta(self.folders[0])
+        for folder in self.folders[1:]:
+            other = read_meta(folder)
+            for key in ("n_points", "crop_size"):
+                if other.get(key) != self.meta.get(key):
+                    raise BadShard(f"{folder} has {key} {other.get(key)}, {self.folders[0]}"
+                                   f" has {self.meta.get(key)}: train on folders of one kind")
         self.rank, self.world_size = rank, world_size
         self.loaded: set[str] = set()
         self.arrays: dict[str, np.ndarray] = {}
         if world_size > 1:
-            n = len(list(self.folder.glob("shard_*.npz")))
-            if n % world_size:
-                raise BadShard(f"the {n} shards of {folder} do not split evenly over"
-                               f" {world_size} processes; use a world size that divides {n}")
+            for folder in self.folders:
+                n = len(list(folder.glob("shard_*.npz")))
+                if n % world_size:
+                    raise BadShard(f"the {n} shards of {folder} do not split evenly over"
+                                   f" {world_size} processes; use a world size that divides"
+                                   f" {n}")
         self.refresh()
         if not self.arrays:
-            raise BadShard(f"no complete shards in {folder} yet")
+            raise BadShard(f"no complete shards in {', '.join(map(str, self.folders))} yet")
 
     def refresh(self) -> int:
         """Loads shards not seen yet; returns how many samples were added."""
         new = []
-        for path in sorted(self.folder.glob("shard_*.npz")):
-            if int(path.stem.split("_")[1]) % self.world_size != self.rank:
-                continue
-            if path.name not in self.loaded:
-                new.append(load_shard(path))
-                self.loaded.add(path.name)
+        for k, folder in enumerate(self.folders):
+            for path in sorted(folder.glob("shard_*.npz")):
+                if int(path.stem.split("_")[1]) % self.world_size != self.rank:
+                    continue
+                if str(path) not in self.loaded:
+                    shard = load_shard(path)
+                    shard["frame"] = shard["frame"].astype(np.int64) + k * self.FRAME_STRIDE
+                    new.append(shard)
+                    self.loaded.add(str(path))
         if not new:
             return 0
         parts = ([self.arrays] if self.arrays else []) + new
@@ -253,7 +270,8 @@ def validate(model: INKLPose, arrays: dict, n_points: int, limit: int, batch_siz
     return summarise(results)
 
 
-def train(config: TrainConfig, data: str | Path, out: str | Path, val: str | Path | None = None,
+def train(config: TrainConfig, data: str | Path | list, out: str | Path,
+          val: str | Path | None = None,
           model_config: ModelConfig | None = None, loss_config: LossConfig = LossConfig(),
           progress: bool = True, command: str = "", init: str | Path | None = None) -> Path:
     """Trains (or resumes) a run in ``out``; returns the folder of the last checkpoint.

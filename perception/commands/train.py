@@ -17,8 +17,8 @@ from scenes.errors import UserError
 class Train:
     """Train INKL-Pose on gen-data shards (resumes when RUN holds a run; torchrun for DDP)."""
 
-    data: Path
-    """gen-data folder of the training split."""
+    data: tuple[Path, ...]
+    """gen-data folder(s) of the training split (several: their samples pooled)."""
     out: Path
     """Run folder: last/ checkpoint, train_state.pt, log.csv, val.csv, training.png."""
     preset: Literal["cpu", "paper"] = "cpu"
@@ -60,7 +60,7 @@ class Train:
         from perception.config import LossConfig
         from perception.train import TrainConfig, train
 
-        for folder in [self.data] + ([self.val] if self.val else []):
+        for folder in [*self.data] + ([self.val] if self.val else []):
             if not (folder / "meta.json").is_file():
                 raise UserError(f"{folder} is not a gen-data folder (no meta.json);"
                                 " write one with `inkl-grasp gen-data --out`")
@@ -69,7 +69,7 @@ class Train:
                              lr_half_cycle=self.lr_half_cycle, lr_max=self.lr_max,
                              val_every=self.val_every, lying_weight=self.lying_weight,
                              device=self.device, precision=self.precision)
-        last = train(config, self.data, self.out, self.val, loss_config=LossConfig(
+        last = train(config, list(self.data), self.out, self.val, loss_config=LossConfig(
             w_sep=self.w_sep, chamfer=self.chamfer), command="inkl-grasp " + " ".join(sys.argv[1:]),
             init=self.init)
         print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")

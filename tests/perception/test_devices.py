@@ -42,7 +42,8 @@ def test_bf16_autocast_runs_matmuls_in_bfloat16_and_fp32_does_not():
 def test_shards_are_split_by_rank_and_must_split_evenly(four_shards):
     counts = [len(ShardPool(four_shards, r, 2).loaded) for r in (0, 1)]
     assert counts == [2, 2]
-    assert ShardPool(four_shards, 1, 2).loaded == {"shard_00001.npz", "shard_00003.npz"}
+    assert {Path(p).name for p in ShardPool(four_shards, 1, 2).loaded} == {
+        "shard_00001.npz", "shard_00003.npz"}
     with pytest.raises(BadShard, match="4 shards .* do not split evenly over 3 processes"):
         ShardPool(four_shards, 0, 3)
 

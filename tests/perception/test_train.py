@@ -173,3 +173,20 @@ def test_symmetric_targets_forgive_only_the_turn_about_y():
     assert float(y_tilt) > np.deg2rad(3) and abs(float(angle - y_tilt)) < 1e-3
     torch.testing.assert_close(target[2], R[2])  # a camera has no symmetry
     torch.testing.assert_close(target[3], pred[3], atol=1e-5, rtol=0)  # handle hidden
+
+
+def test_two_folders_pool_their_samples_and_keep_their_frames_apart(tiny_data, tmp_path):
+    import shutil
+
+    second = tmp_path / "second"
+    shutil.copytree(tiny_data, second)
+    one, both = ShardPool(tiny_data), ShardPool([tiny_data, second])
+    assert len(both) == 2 * len(one)
+    frames = both.arrays["frame"]
+    assert len(np.intersect1d(frames[:len(one)], frames[len(one):])) == 0
+    np.testing.assert_array_equal(both.lying[:len(one)], one.lying)
+    other = tmp_path / "other"
+    generate(GenConfig(split="val", frames=3, views_per_scene=3, frames_per_shard=3,
+                       n_points=128, crop_size=32), other, progress=False)
+    with pytest.raises(BadShard, match="has n_points 128"):
+        ShardPool([tiny_data, other])
