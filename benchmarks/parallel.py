@@ -1,8 +1,8 @@
 """What Ray workers buy on this machine: gen-data frames/s and grasp-benchmark wall time for
 1 and 2 local workers, and that the outputs are the same.
 
-    python -m benchmarks.parallel                 # 48 frames, 12 grasp scenes
-    python -m benchmarks.parallel --frames 96 --scenes 24
+    python -m benchmarks.parallel                 # 128 frames, 36 grasp scenes
+    python -m benchmarks.parallel --frames 256 --scenes 72
 
 Both runs of each job go through Ray (``--workers 1`` and ``--workers 2``), so Ray's own
 start-up (printed) counts in both; the serial in-process run is timed beside them. Shards
@@ -46,8 +46,8 @@ def _grasp(scenes: int, parallelism: Parallelism) -> tuple[float, list]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=48)
-    parser.add_argument("--scenes", type=int, default=12, help="single-object grasp scenes")
+    parser.add_argument("--frames", type=int, default=128)
+    parser.add_argument("--scenes", type=int, default=36, help="single-object grasp scenes")
     args = parser.parse_args()
     import ray
 

@@ -133,8 +133,10 @@ def _import_ray():
 
 def _start_ray(parallelism: Parallelism):
     ray = _import_ray()
-    # Workers render off-screen and run torch: the same GL back end, one thread each.
+    # Workers render off-screen and run torch: the same GL back end, one thread each (Mesa's
+    # llvmpipe rasterises on every core by default: N workers would fight over them).
     env = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "OMP_NUM_THREADS": "1",
+           "LP_NUM_THREADS": "1",
            "PYTHONPATH": os.pathsep.join(filter(None, [_repo_root(),
                                                        os.environ.get("PYTHONPATH")]))}
     try:
