@@ -23,11 +23,9 @@ from collections import Counter  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from benchmarks.flags import add_world_and_parallel_flags, world_and_parallelism  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
-from sim.parallel import ParallelError, Parallelism, run_tasks  # noqa: E402
-
-_ESTIMATORS: dict = {}
-"""Learned estimators a process has loaded (every round of a run reuses one)."""
+from sim.parallel import run_tasks  # noqa: E402
 
 
 def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
@@ -35,7 +33,7 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
     """One clearing round, its `ClearingRound` (a Ray task); the layout's error message
     (a str) when the scene cannot be built (a pile that never settles)."""
     from grasping.episode import Episode, OracleEstimator
-    from perception.estimators import load_estimator
+    from perception.estimators import shared_estimator
     from scenes.layout import LayoutError
     from sim.world import World
 
@@ -44,12 +42,8 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
                                   config=flags.world_config(seed))
     except LayoutError as err:
         return str(err)
-    if estimator_name == "oracle":
-        estimator = OracleEstimator(world)
-    else:
-        if estimator_name not in _ESTIMATORS:
-            _ESTIMATORS[estimator_name] = load_estimator(estimator_name)
-        estimator = _ESTIMATORS[estimator_name]
+    estimator = (OracleEstimator(world) if estimator_name == "oracle"
+                 else shared_estimator(estimator_name))
     episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed)
     try:
         return episode.clear()
@@ -84,18 +78,9 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=20, help="scenes (rounds) per row")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--estimators", default="inkl-pose,inkl-pose-network,oracle,geometric")
-    parser.add_argument("--no-textures", action="store_true", help="flat-coloured world")
-    parser.add_argument("--no-depth-noise", action="store_true",
-                        help="perfect images (no depth noise, no RGB sensor model)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="local Ray worker processes (default: this process)")
-    parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
+    add_world_and_parallel_flags(parser)
     args = parser.parse_args()
-    flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
-    try:
-        parallelism = Parallelism(args.workers, args.ray_address)
-    except ParallelError as err:
-        raise SystemExit(f"benchmarks.clutter: error: {err}") from None
+    flags, parallelism, world = world_and_parallelism(args, "benchmarks.clutter")
     rows = [(r.split(":")[0], int(r.split(":")[1])) for r in args.rows.split(",")]
     names = args.estimators.split(",")
     seeds = range(args.first_seed, args.first_seed + args.rounds)
@@ -110,9 +95,6 @@ def main() -> None:
     reasons = {key: Counter(a.reason for r in rounds if not isinstance(r, str)
                             for a in r.attempts if not a.success)
                for key, rounds in results.items()}
-    world = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
-                       ("sensor noise" if flags.depth_noise
-                        else "perfect images (easier world)")])
     print(f"# Clutter benchmark: clearing rounds (test-split instances; {world};"
           f" seeds {seeds.start}-{seeds.stop - 1}; {time.perf_counter() - start:.0f} s,"
           f" {run.retries} retried)\n")

@@ -23,29 +23,23 @@ from collections import defaultdict  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from benchmarks.flags import add_world_and_parallel_flags, world_and_parallelism  # noqa: E402
 from scenes.instance import CATEGORIES  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
-from sim.parallel import ParallelError, Parallelism, run_tasks  # noqa: E402
-
-_ESTIMATORS: dict = {}
-"""Learned estimators a process has loaded (every scene of a run reuses one)."""
+from sim.parallel import run_tasks  # noqa: E402
 
 
 def run_scene(seed: int, n_objects: int, categories, estimator_name: str,
               flags: WorldFlags = WorldFlags()):
     """One scene, every object picked once: (results, simulated s, wall s). A Ray task."""
     from grasping.episode import Episode, OracleEstimator
-    from perception.estimators import load_estimator
+    from perception.estimators import shared_estimator
     from scenes.layout import sample_layout
     from sim.world import World
 
     world = World.build(sample_layout(seed, n_objects, categories), flags.world_config(seed))
-    if estimator_name == "oracle":
-        estimator = OracleEstimator(world)
-    else:
-        if estimator_name not in _ESTIMATORS:
-            _ESTIMATORS[estimator_name] = load_estimator(estimator_name)
-        estimator = _ESTIMATORS[estimator_name]
+    estimator = (OracleEstimator(world) if estimator_name == "oracle"
+                 else shared_estimator(estimator_name))
     episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed)
     start_sim, start = world.data.time, time.perf_counter()
     results = episode.run()
@@ -71,19 +65,10 @@ def main() -> None:
                         help="single-object scene seeds start here (e.g. 20: seeds no tuning saw)")
     parser.add_argument("--clutter-scenes", type=int, default=10)
     parser.add_argument("--categories", default=",".join(CATEGORIES))
-    parser.add_argument("--no-textures", action="store_true", help="flat-coloured world")
-    parser.add_argument("--no-depth-noise", action="store_true",
-                        help="perfect images (no depth noise, no RGB sensor model)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="local Ray worker processes (default: this process)")
-    parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
+    add_world_and_parallel_flags(parser)
     args = parser.parse_args()
     cats = args.categories.split(",")
-    flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
-    try:
-        parallelism = Parallelism(args.workers, args.ray_address)
-    except ParallelError as err:
-        raise SystemExit(f"benchmarks.grasp: error: {err}") from None
+    flags, parallelism, world = world_and_parallelism(args, "benchmarks.grasp")
     names = args.estimators.split(",")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     # Every scene a task, split by seed: the same scenes, the same results, any workers.
@@ -96,8 +81,6 @@ def main() -> None:
     start = time.perf_counter()
     run = run_tasks(run_scene, args_list, parallelism, desc="grasp", unit="scene")
     outcome = dict(zip(tasks, run.results, strict=True))
-    world = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
-                       ("sensor noise" if flags.depth_noise else "perfect images (easier world)")])
     print(f"# Grasp benchmark (test-split instances; success per DESIGN.md; {world};"
           f" {time.perf_counter() - start:.0f} s, {run.retries} retried)\n")
     for name in names:

@@ -11,6 +11,7 @@ the simulated world and so does not live here.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +42,12 @@ def load_estimator(name: str, checkpoint: str | Path | None = None, device: str 
     return PoseEstimator.from_checkpoint(
         checkpoint, table=TableRefineConfig(enabled=name == "inkl-pose"), device=device,
         precision=precision)
+
+
+@functools.cache
+def shared_estimator(name: str, checkpoint: str | None = None):
+    """`load_estimator` once per process and name: the scenes of a benchmark share it."""
+    return load_estimator(name, checkpoint)
 
 
 @dataclass(frozen=True)

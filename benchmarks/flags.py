@@ -1,0 +1,31 @@
+"""The flags the heavy benchmarks share: which world, and where the scenes run."""
+
+from __future__ import annotations
+
+import argparse
+
+from sim.commands.scene import WorldFlags
+from sim.parallel import ParallelError, Parallelism
+
+
+def add_world_and_parallel_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--no-textures", action="store_true", help="flat-coloured world")
+    parser.add_argument("--no-depth-noise", action="store_true",
+                        help="perfect images (no depth noise, no RGB sensor model)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local Ray worker processes (default: this process)")
+    parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
+
+
+def world_and_parallelism(args: argparse.Namespace, prog: str
+                          ) -> tuple[WorldFlags, Parallelism, str]:
+    """The world flags, the parallelism (a one-line exit on bad values) and a label of the
+    world for the report's title."""
+    flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
+    try:
+        parallelism = Parallelism(args.workers, args.ray_address)
+    except ParallelError as err:
+        raise SystemExit(f"{prog}: error: {err}") from None
+    label = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
+                       ("sensor noise" if flags.depth_noise else "perfect images (easier world)")])
+    return flags, parallelism, label
