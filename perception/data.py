@@ -20,6 +20,7 @@ from perception.preprocess import InvalidObject, prepare_object
 from scenes.errors import UserError
 from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
 from scenes.instance import LYING_CATEGORIES, SYMMETRIC_CATEGORIES, category_id
+from scenes.layout import LayoutError
 from sim.parallel import Parallelism, run_tasks
 
 FORMAT_VERSION = 1
@@ -129,6 +130,20 @@ def scene_layout(layout: str, rng: np.random.Generator) -> str:
     return str(rng.choice(names, p=shares))
 
 
+def _build(seed: int, n_objects: int, split: str, layout: str, config):
+    """The scene of a frame; a pack that does not fit (or a pile that will not settle) is
+    built with one object fewer, until one does: data generation never stops on a scene."""
+    from sim.world import World
+
+    for n in range(n_objects, 1, -1):
+        try:
+            return World.from_layout(seed % (1 << 30), n, split=split, layout=layout,
+                                     config=config)
+        except LayoutError:
+            continue
+    return World.from_layout(seed % (1 << 30), 1, split=split, layout=layout, config=config)
+
+
 def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects: int = 6,
                 sensor: bool = True, textures: bool = True, layout: str = "spread"):
     """Yields (frame index, world, rendered view) for each frame of ``frames``.
@@ -144,7 +159,7 @@ def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects
     from sim.camera import random_viewpoint
     from sim.render import FrameRenderer
     from sim.sensor import SensorModel
-    from sim.world import World, WorldConfig
+    from sim.world import WorldConfig
 
     model = SensorModel() if sensor else None
     frame = frames.start
@@ -153,9 +168,8 @@ def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects
         n_objects = int(rng.integers(1, max_objects + 1))
         seed = frame_seed(split, frame)
         # Only "mix" draws its layout from rng: single-layout data keeps its frames.
-        world = World.from_layout(seed % (1 << 30), n_objects, split=split,
-                                  layout=scene_layout(layout, rng),
-                                  config=WorldConfig(textures=textures, look_seed=seed))
+        world = _build(seed, n_objects, split, scene_layout(layout, rng),
+                       WorldConfig(textures=textures, look_seed=seed))
         world.randomize_appearance(rng)
         with FrameRenderer(world) as renderer:
             for _ in range(min(views_per_scene, frames.stop - frame)):
