@@ -18,7 +18,7 @@ import torch
 from perception.checkpoint import load_checkpoint
 from perception.data import load_split, lying_mask
 from perception.estimator import SHIPPED_CHECKPOINT
-from perception.train import make_batch
+from perception.samples import make_batch
 from scenes.instance import LYING_CATEGORIES, category_id
 
 

@@ -19,10 +19,9 @@ resumes only with the world size it was started with.
 from __future__ import annotations
 
 import csv
-import math
 import signal
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -31,16 +30,20 @@ from tqdm import tqdm
 
 from perception.checkpoint import load_checkpoint, save_checkpoint
 from perception.config import LossConfig, ModelConfig, preset
-from perception.data import BadShard, load_shard, load_split, lying_mask, read_meta
+from perception.data import load_split
 from perception.devices import DeviceError, ProcessGroup, autocast, resolve_device
-from perception.geometry import canonical_symmetric_rotation, random_rotation
 from perception.losses import inkl_losses
 from perception.metrics import evaluate_object, summarise
 from perception.model import INKLPose
+from perception.samples import (
+    AugmentConfig,
+    ShardPool,
+    augment,
+    make_batch,
+    training_target_rotation,
+)
 from scenes.files import atomic_write
 from scenes.instance import CATEGORIES
-
-MUG = CATEGORIES.index("mug")
 
 
 @dataclass(frozen=True)
@@ -61,16 +64,8 @@ class TrainConfig:
     """Cyclical learning rate, upper bound (paper)."""
     lr_half_cycle: int = 2000
     """Steps from the lower to the upper bound."""
-    max_rotation_deg: float = 20.0
-    """Augmentation: random rotation up to this angle."""
-    max_shift_m: float = 0.02
-    """Augmentation: random translation in [-x, x] per axis."""
-    scale_range: tuple[float, float] = (0.8, 1.2)
-    """Augmentation: random scale."""
-    colour_jitter: float = 0.2
-    """Augmentation: brightness and contrast within +-this, channel gains within +-1/4 of it."""
-    point_jitter_m: float = 0.001
-    """Augmentation: Gaussian noise (m, 1 sigma) on every observed point."""
+    augmentation: AugmentConfig = field(default_factory=AugmentConfig)
+    """How each batch is rotated, shifted, scaled and jittered."""
     lying_weight: float = 1.0
     """Sampling weight of bottles and cans lying on their side, relative to the rest
     (8 % of the samples; at weight 1 a 7k-step run never learned them)."""
@@ -92,149 +87,6 @@ class TrainConfig:
     """Wall minutes between checkpoints."""
     refresh_minutes: float = 15.0
     """Wall minutes between scans of the data folder for new shards."""
-
-
-class ShardPool:
-    """The training samples of one or more gen-data folders in memory, growing as new
-    complete shards appear.
-
-    Folders must agree on what a sample is (points and crop size). Under torchrun a process
-    holds the shards whose index is its rank modulo the world size; each folder's shard
-    count must then be a multiple of the world size.
-    """
-
-    FRAME_STRIDE = 100_000_000
-    """Frame ids of folder k are offset by k times this: frames of two folders stay apart."""
-
-    def __init__(self, folders: str | Path | list, rank: int = 0, world_size: int = 1):
-        self.folders = [Path(f) for f in (folders if isinstance(folders, list | tuple)
-                                           else [folders])]
-        self.meta = read_meta(self.folders[0])
-        for folder in self.folders[1:]:
-            other = read_meta(folder)
-            for key in ("n_points", "crop_size"):
-                if other.get(key) != self.meta.get(key):
-                    raise BadShard(f"{folder} has {key} {other.get(key)}, {self.folders[0]}"
-                                   f" has {self.meta.get(key)}: train on folders of one kind")
-        self.rank, self.world_size = rank, world_size
-        self.loaded: set[str] = set()
-        self.arrays: dict[str, np.ndarray] = {}
-        if world_size > 1:
-            for folder in self.folders:
-                n = len(list(folder.glob("shard_*.npz")))
-                if n % world_size:
-                    raise BadShard(f"the {n} shards of {folder} do not split evenly over"
-                                   f" {world_size} processes; use a world size that divides"
-                                   f" {n}")
-        self.refresh()
-        if not self.arrays:
-            raise BadShard(f"no complete shards in {', '.join(map(str, self.folders))} yet")
-
-    def refresh(self) -> int:
-        """Loads shards not seen yet; returns how many samples were added."""
-        new = []
-        for k, folder in enumerate(self.folders):
-            for path in sorted(folder.glob("shard_*.npz")):
-                if int(path.stem.split("_")[1]) % self.world_size != self.rank:
-                    continue
-                if str(path) not in self.loaded:
-                    shard = load_shard(path)
-                    shard["frame"] = shard["frame"].astype(np.int64) + k * self.FRAME_STRIDE
-                    new.append(shard)
-                    self.loaded.add(str(path))
-        if not new:
-            return 0
-        parts = ([self.arrays] if self.arrays else []) + new
-        self.arrays = {k: np.concatenate([p[k] for p in parts]) for k in new[0]}
-        self.lying = lying_mask(self.arrays)
-        self._cumulative = {}  # lying weight -> cumulative sampling weights
-        return sum(len(s["points"]) for s in new)
-
-    def sample(self, n: int, rng: np.random.Generator, lying_weight: float = 1.0) -> np.ndarray:
-        """(n,) sample indices, drawn with replacement; lying bottles and cans weighted."""
-        if lying_weight == 1.0:
-            return rng.integers(0, len(self), n)
-        if lying_weight not in self._cumulative:  # once per pool, not per step
-            self._cumulative[lying_weight] = np.cumsum(np.where(self.lying, lying_weight, 1.0))
-        cumulative = self._cumulative[lying_weight]
-        return np.searchsorted(cumulative, rng.random(n) * cumulative[-1], side="right")
-
-    def __len__(self) -> int:
-        return len(self.arrays["points"])
-
-
-def make_batch(arrays: dict[str, np.ndarray], index: np.ndarray, n_points: int,
-               rng: np.random.Generator) -> dict[str, torch.Tensor]:
-    """Tensors of the samples ``index``, each subsampled to ``n_points`` points."""
-    stored = arrays["points"].shape[1]
-    pick = np.stack([rng.choice(stored, n_points, replace=False) for _ in index])
-    rows = index[:, None]
-    return {
-        "points": torch.from_numpy(arrays["points"][rows, pick].astype(np.float32)),
-        "pixel_index": torch.from_numpy(arrays["pixel_index"][rows, pick].astype(np.int64)),
-        "rgb": torch.from_numpy(arrays["rgb"][index]),
-        "R": torch.from_numpy(arrays["R"][index].astype(np.float32)),
-        "t": torch.from_numpy(arrays["t"][index].astype(np.float32)),
-        "size": torch.from_numpy(arrays["size"][index].astype(np.float32)),
-        "category": torch.from_numpy(arrays["category"][index].astype(np.int64)),
-        "symmetric": torch.from_numpy(arrays["symmetric"][index]),
-        "handle_visible": torch.from_numpy(arrays["handle_visible"][index]),
-    }
-
-
-def augment(batch: dict, config: TrainConfig, generator: torch.Generator) -> dict:
-    """Rotates, shifts and scales each object's points and ground truth together; jitters the
-    points and the crop's colours (as AG-Pose's training does)."""
-    b = batch["points"].shape[0]
-    Ra = random_rotation(b, math.radians(config.max_rotation_deg), generator)
-    lo, hi = config.scale_range
-    s = lo + (hi - lo) * torch.rand(b, 1, 1, generator=generator)
-    shift = (torch.rand(b, 3, generator=generator) * 2 - 1) * config.max_shift_m
-    t = batch["t"]
-    local = batch["points"] - t.unsqueeze(1)
-    out = dict(batch)
-    noise = torch.randn(local.shape, generator=generator) * config.point_jitter_m
-    out["points"] = s * (local @ Ra.transpose(1, 2)) + (t + shift).unsqueeze(1) + noise
-    out["rgb"] = jitter_colours(batch["rgb"], config.colour_jitter, generator)
-    out["R"] = Ra @ batch["R"]
-    out["t"] = t + shift
-    out["size"] = batch["size"] * s.view(b, 1)
-    return out
-
-
-def jitter_colours(rgb: torch.Tensor, amount: float, generator: torch.Generator
-                   ) -> torch.Tensor:
-    """(B, C, C, 3) uint8 crops with a random brightness, contrast and colour cast each."""
-    if amount <= 0:
-        return rgb
-    b = rgb.shape[0]
-
-    def spread(*shape):
-        return 1 + (torch.rand(*shape, generator=generator) * 2 - 1) * amount
-
-    x = rgb.float()
-    mean = x.mean(dim=(1, 2, 3), keepdim=True)
-    gain = spread(b, 1, 1, 1) * (1 + (spread(b, 1, 1, 3) - 1) / 4)
-    x = (x - mean) * spread(b, 1, 1, 1) + mean  # contrast about the crop's mean
-    return (x * gain).round().clamp(0, 255).to(torch.uint8)
-
-
-def training_target_rotation(batch: dict, R_pred: torch.Tensor) -> torch.Tensor:
-    """R with y-symmetric objects (and handle-hidden mugs) turned about y to the
-    representative nearest ``R_pred`` (B, 3, 3), so the loss sees only the error
-    that the symmetry does not forgive.
-
-    Not the NOCS/SPD fixed choice R[0,2] == R[2,0]: that choice is made for a
-    y-up camera; in this OpenCV (y-down) frame an upright object's y axis lies
-    near where it is undefined (its defining norm is 0.08-0.46 for upright
-    bottles and cans), so the targets' x and z flipped from frame to frame.
-    """
-    sym = batch["symmetric"] | ((batch["category"] == MUG) & ~batch["handle_visible"])
-    R = batch["R"].clone()
-    if sym.any():
-        P = R_pred[sym].detach()
-        R[sym] = P @ canonical_symmetric_rotation(P.transpose(1, 2) @ R[sym])
-    return R
 
 
 def conventions(model_config: ModelConfig, data_meta: dict) -> dict:
@@ -368,7 +220,8 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
         while group.all_agree(elapsed < budget_s
                               and (config.max_steps is None or step < config.max_steps)):
             index = pool.sample(per_rank, rng, config.lying_weight)
-            batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config, generator)
+            batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config.augmentation,
+                            generator)
             batch = {k: v.to(device) for k, v in batch.items()}
             with autocast(device, config.precision):
                 output = net(batch["points"], batch["rgb"], batch["pixel_index"])

@@ -25,3 +25,14 @@ def fake_inputs(config: ModelConfig, batch: int = 3, seed: int = 0):
     rgb = torch.randint(0, 255, (batch, crop, crop, 3), generator=g, dtype=torch.uint8)
     pix = torch.randint(0, crop * crop, (batch, config.n_points), generator=g)
     return points, rgb, pix
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    """Six rendered val frames in two shards (256 points, 32 px crops)."""
+    from perception.data import GenConfig, generate
+
+    out = tmp_path_factory.mktemp("tiny_data")
+    generate(GenConfig(split="val", frames=6, views_per_scene=3, frames_per_shard=3,
+                       n_points=256, crop_size=32), out, progress=False)
+    return out

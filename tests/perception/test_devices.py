@@ -9,7 +9,8 @@ import torch
 
 from perception.data import BadShard, GenConfig, generate
 from perception.devices import DeviceError, autocast, resolve_device
-from perception.train import ShardPool, TrainConfig, train
+from perception.samples import ShardPool
+from perception.train import TrainConfig, train
 
 ROOT = Path(__file__).parents[2]
 
