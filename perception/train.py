@@ -122,6 +122,10 @@ def validate(model: INKLPose, arrays: dict, n_points: int, limit: int, batch_siz
     return summarise(results)
 
 
+_LINEAGE = ("command", "step", "samples_seen", "hours", "started_from")
+"""What a fine-tuning run records of the checkpoint it began from (recursively)."""
+
+
 def train(config: TrainConfig, data: str | Path | list, out: str | Path,
           val: str | Path | None = None,
           model_config: ModelConfig | None = None, loss_config: LossConfig = LossConfig(),
@@ -144,8 +148,10 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
     state_path = out / "train_state.pt"
     torch.manual_seed(config.seed)
     resumed = state_path.exists()
+    started_from = None  # the checkpoint a fine-tuning run began from, kept in every save
     if resumed:
-        model, _ = load_checkpoint(out / "last")
+        model, last_meta = load_checkpoint(out / "last")
+        started_from = last_meta["info"].get("started_from")
         model.train()
         state = torch.load(state_path, map_location="cpu", weights_only=True)
         if state.get("world_size", 1) != group.world_size:
@@ -153,7 +159,9 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
                               f" resume it with the same number (torchrun --nproc-per-node"
                               f" {state.get('world_size', 1)}), not {group.world_size}")
     elif init is not None:  # a new run that starts from another run's weights
-        model, _ = load_checkpoint(init)
+        model, init_meta = load_checkpoint(init)
+        started_from = {"checkpoint": str(init),
+                        **{k: init_meta["info"][k] for k in _LINEAGE if k in init_meta["info"]}}
         model.train()
         state = None
     else:
@@ -202,6 +210,8 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
                 "loss_config": asdict(loss_config), "train_samples_available": len(pool),
                 "world_size": group.world_size, "device": str(device),
                 "saved_because": reason}
+        if started_from is not None:
+            info["started_from"] = started_from
         if weights_sha256 is not None:
             info["weights_sha256_per_rank"] = weights_sha256
         save_checkpoint(out / "last", model, conventions(mc, pool.meta), info)

@@ -71,6 +71,15 @@ def test_tiny_training_lowers_the_loss_resumes_and_reloads(tiny_data, tiny_confi
         b = again(batch["points"], batch["rgb"], batch["pixel_index"])
     assert torch.equal(a.R, b.R) and torch.equal(a.t, b.t) and torch.equal(a.size, b.size)
     assert (run / "training.png").is_file()
+    # A run begun from this one's weights records where it started, through its resumes.
+    tuned = tmp_path / "tuned"
+    short = TrainConfig(**{**config.__dict__, "max_steps": 5})
+    train(short, tiny_data, tuned, progress=False, init=run / "last")
+    train(TrainConfig(**{**short.__dict__, "max_steps": 10}), tiny_data, tuned, progress=False)
+    _, tuned_meta = load_checkpoint(tuned / "last")
+    assert tuned_meta["info"]["step"] == 10
+    assert tuned_meta["info"]["started_from"]["step"] == 50
+    assert tuned_meta["info"]["started_from"]["checkpoint"] == str(run / "last")
 
 
 def test_bad_checkpoints_are_reported(tiny_config, tmp_path):
