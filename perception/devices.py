@@ -99,8 +99,17 @@ class ProcessGroup:
         dist.all_gather_object(out, text)
         return [str(s) for s in out]
 
-    def close(self) -> None:
+    def close(self, together: bool = True) -> None:
+        """Ends the group; ``together``: first waits until every rank is here.
+
+        Without the wait a rank that is done early tears its connections down while rank 0
+        still writes the checkpoint, and gloo can abort the other side (a SIGABRT seen once
+        in the 2-process test on a busy machine). An interrupted run's ranks may stop apart,
+        so it does not wait.
+        """
         if self.world_size > 1:
             import torch.distributed as dist
 
+            if together:
+                dist.barrier()
             dist.destroy_process_group()

@@ -279,7 +279,7 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
     if reason == "finished":  # all ranks are here together; an interrupt may stop them apart
         hashes = group.gather_strings(weights_sha256(model))
     save(reason, hashes)
-    group.close()
+    group.close(together=reason == "finished")
     if group.is_main:
         plot_training(out)
     return out / "last"

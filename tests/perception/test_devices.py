@@ -69,12 +69,18 @@ def _torchrun(nproc: int, data, run, steps: int, tmp_path) -> subprocess.Complet
                           timeout=600)
 
 
+def _child_error(stderr: str) -> str:
+    """What the failing process said: torchrun's summary at the end names only its signal."""
+    summary = stderr.rfind("Traceback (most recent call last)")
+    return stderr[:max(summary, 0)][-3000:] or stderr[-3000:]
+
+
 def test_two_gloo_processes_train_to_identical_weights(four_shards, tmp_path):
     from perception.checkpoint import load_checkpoint
 
     run = tmp_path / "ddp"
     done = _torchrun(2, four_shards, run, 6, tmp_path)
-    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.returncode == 0, _child_error(done.stderr)
     _, meta = load_checkpoint(run / "last")
     hashes = meta["info"]["weights_sha256_per_rank"]
     assert meta["info"]["world_size"] == 2 and len(hashes) == 2 and hashes[0] == hashes[1]
