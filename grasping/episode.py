@@ -236,13 +236,13 @@ class Episode:
         attempts: list[PickResult] = []
         stopped, failed_last = "attempt limit", None
         while len(attempts) < limit:
-            if not self.on_table():
+            left = set(self.on_table())
+            if not left:
                 stopped = "table clear"
                 break
             start = time.perf_counter()
-            beliefs, raw = self.perceive()
-            order = [b for b in pick_order(list(beliefs.values()))
-                     if b.object_id in self.on_table()]
+            beliefs, raw = self.perceive()  # renders only: ``left`` still holds
+            order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
             if failed_last is not None:  # the object that just failed goes to the back
                 order.sort(key=lambda b: b.object_id == failed_last)
             result = self._first_graspable(order, beliefs, raw)

@@ -45,9 +45,11 @@ def load_estimator(name: str, checkpoint: str | Path | None = None, device: str 
 
 
 @functools.cache
-def shared_estimator(name: str, checkpoint: str | None = None):
-    """`load_estimator` once per process and name: the scenes of a benchmark share it."""
-    return load_estimator(name, checkpoint)
+def shared_estimator(name: str, checkpoint: str | None = None, device: str = "cpu",
+                     precision: str = "fp32"):
+    """`load_estimator` once per process and arguments: a benchmark's scenes and an
+    evaluation's chunks (in this process or in a Ray worker) share one."""
+    return load_estimator(name, checkpoint, device, precision)
 
 
 @dataclass(frozen=True)
@@ -61,3 +63,7 @@ class EstimatorSpec:
 
     def load(self):
         return load_estimator(self.name, self.checkpoint, self.device, self.precision)
+
+    def shared(self):
+        """`load`, once per process (`shared_estimator`)."""
+        return shared_estimator(self.name, self.checkpoint, self.device, self.precision)

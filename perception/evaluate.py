@@ -31,8 +31,6 @@ def frame_detections(world, view) -> tuple[list, list[Detection]]:
 FRAMES_PER_TASK = 24
 """Frames one evaluation task renders and scores: a multiple of the views per scene, so
 the chunks group frames into scenes as one serial pass does."""
-_ESTIMATORS: dict = {}
-"""Estimators a worker process has loaded, by spec: every task of a run reuses one."""
 
 
 @dataclass(frozen=True)
@@ -88,11 +86,7 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
 
 def _loaded(estimator):
     """The estimator itself, or the one an `EstimatorSpec` names (loaded once a process)."""
-    if not isinstance(estimator, EstimatorSpec):
-        return estimator
-    if estimator not in _ESTIMATORS:
-        _ESTIMATORS[estimator] = estimator.load()
-    return _ESTIMATORS[estimator]
+    return estimator.shared() if isinstance(estimator, EstimatorSpec) else estimator
 
 
 def _splits_network(estimator) -> bool:

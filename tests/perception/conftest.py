@@ -27,12 +27,18 @@ def fake_inputs(config: ModelConfig, batch: int = 3, seed: int = 0):
     return points, rgb, pix
 
 
-@pytest.fixture(scope="module")
-def tiny_data(tmp_path_factory):
-    """Six rendered val frames in two shards (256 points, 32 px crops)."""
+def render_tiny_data(out, frames: int, views_per_scene: int, frames_per_shard: int):
+    """``frames`` rendered val frames in shards of ``frames_per_shard`` (256 points, 32 px
+    crops) under ``out``."""
     from perception.data import GenConfig, generate
 
-    out = tmp_path_factory.mktemp("tiny_data")
-    generate(GenConfig(split="val", frames=6, views_per_scene=3, frames_per_shard=3,
-                       n_points=256, crop_size=32), out, progress=False)
+    generate(GenConfig(split="val", frames=frames, views_per_scene=views_per_scene,
+                       frames_per_shard=frames_per_shard, n_points=256, crop_size=32),
+             out, progress=False)
     return out
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    """Six rendered val frames in two shards."""
+    return render_tiny_data(tmp_path_factory.mktemp("tiny_data"), 6, 3, 3)

@@ -7,20 +7,19 @@ from pathlib import Path
 import pytest
 import torch
 
-from perception.data import BadShard, GenConfig, generate
+from perception.data import BadShard
 from perception.devices import DeviceError, autocast, resolve_device
 from perception.samples import ShardPool
 from perception.train import TrainConfig, train
+from tests.perception.conftest import render_tiny_data
 
 ROOT = Path(__file__).parents[2]
 
 
 @pytest.fixture(scope="module")
 def four_shards(tmp_path_factory):
-    out = tmp_path_factory.mktemp("four_shards")
-    generate(GenConfig(split="val", frames=8, views_per_scene=2, frames_per_shard=2,
-                       n_points=256, crop_size=32), out, progress=False)
-    return out
+    """Eight frames in four shards: two for each of two processes."""
+    return render_tiny_data(tmp_path_factory.mktemp("four_shards"), 8, 2, 2)
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a GPU")
