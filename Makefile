@@ -35,6 +35,7 @@ test: setup
 bench: setup
 	$(PY) -m benchmarks.sim
 	$(PY) -m benchmarks.perception_speed
+	$(PY) -m benchmarks.detector
 	$(PY) -m benchmarks.table_refine_speed
 	$(PY) -m benchmarks.grasp
 	$(PY) -m benchmarks.viewer

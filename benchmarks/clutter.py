@@ -23,13 +23,17 @@ from collections import Counter  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from benchmarks.flags import add_world_and_parallel_flags, world_and_parallelism  # noqa: E402
+from benchmarks.flags import (  # noqa: E402
+    add_world_and_parallel_flags,
+    episode_detector,
+    world_and_parallelism,
+)
 from sim.commands.scene import WorldFlags  # noqa: E402
 from sim.parallel import run_tasks  # noqa: E402
 
 
 def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
-                   flags: WorldFlags = WorldFlags()):
+                   flags: WorldFlags = WorldFlags(), masks: str = "detector"):
     """One clearing round, its `ClearingRound` (a Ray task); the layout's error message
     (a str) when the scene cannot be built (a pile that never settles)."""
     from grasping.episode import Episode, OracleEstimator
@@ -44,7 +48,8 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
         return str(err)
     estimator = (OracleEstimator(world) if estimator_name == "oracle"
                  else shared_estimator(estimator_name))
-    episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed)
+    episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed,
+                      detector=episode_detector(masks, estimator_name))
     try:
         return episode.clear()
     finally:
@@ -86,7 +91,7 @@ def main() -> None:
     seeds = range(args.first_seed, args.first_seed + args.rounds)
     keys = [(layout, n, name, seed) for layout, n in rows for name in names for seed in seeds]
     start = time.perf_counter()
-    run = run_tasks(clearing_round, [(layout, n, seed, name, flags)
+    run = run_tasks(clearing_round, [(layout, n, seed, name, flags, args.masks)
                                      for layout, n, name, seed in keys],
                     parallelism, desc="clutter", unit="round")
     results: dict = {}

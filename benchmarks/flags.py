@@ -15,6 +15,19 @@ def add_world_and_parallel_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None,
                         help="local Ray worker processes (default: this process)")
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
+    parser.add_argument("--masks", choices=("detector", "renderer"), default="detector",
+                        help="instance masks from the learned detector (default) or the"
+                             " renderer (labelled: an easier world)")
+
+
+def episode_detector(masks: str, estimator_name: str):
+    """The detector an episode perceives with: the shipped one (loaded once a process), or
+    None for renderer masks and for the oracle (ground-truth poses need no masks)."""
+    if masks == "renderer" or estimator_name == "oracle":
+        return None
+    from perception.estimators import shared_detector
+
+    return shared_detector()
 
 
 def world_and_parallelism(args: argparse.Namespace, prog: str
@@ -27,5 +40,7 @@ def world_and_parallelism(args: argparse.Namespace, prog: str
     except ParallelError as err:
         raise SystemExit(f"{prog}: error: {err}") from None
     label = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
-                       ("sensor noise" if flags.depth_noise else "perfect images (easier world)")])
+                       ("sensor noise" if flags.depth_noise else "perfect images (easier world)"),
+                       ("detector masks" if args.masks == "detector"
+                        else "renderer masks (easier world)")])
     return flags, parallelism, label

@@ -23,14 +23,18 @@ from collections import defaultdict  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from benchmarks.flags import add_world_and_parallel_flags, world_and_parallelism  # noqa: E402
+from benchmarks.flags import (  # noqa: E402
+    add_world_and_parallel_flags,
+    episode_detector,
+    world_and_parallelism,
+)
 from scenes.instance import CATEGORIES  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
 from sim.parallel import run_tasks  # noqa: E402
 
 
 def run_scene(seed: int, n_objects: int, categories, estimator_name: str,
-              flags: WorldFlags = WorldFlags()):
+              flags: WorldFlags = WorldFlags(), masks: str = "detector"):
     """One scene, every object picked once: (results, simulated s, wall s). A Ray task."""
     from grasping.episode import Episode, OracleEstimator
     from perception.estimators import shared_estimator
@@ -40,7 +44,8 @@ def run_scene(seed: int, n_objects: int, categories, estimator_name: str,
     world = World.build(sample_layout(seed, n_objects, categories), flags.world_config(seed))
     estimator = (OracleEstimator(world) if estimator_name == "oracle"
                  else shared_estimator(estimator_name))
-    episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed)
+    episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed,
+                      detector=episode_detector(masks, estimator_name))
     start_sim, start = world.data.time, time.perf_counter()
     results = episode.run()
     episode.close()
@@ -75,8 +80,8 @@ def main() -> None:
     tasks = ([("single", name, cat, seed) for name in names for cat in cats for seed in seeds]
              + [("clutter", name, None, 1000 + k) for name in names
                 for k in range(args.clutter_scenes)])
-    args_list = [(seed, 1, (cat,), name, flags) if kind == "single"
-                 else (seed, 4 + (seed - 1000) % 2, None, name, flags)
+    args_list = [(seed, 1, (cat,), name, flags, args.masks) if kind == "single"
+                 else (seed, 4 + (seed - 1000) % 2, None, name, flags, args.masks)
                  for kind, name, cat, seed in tasks]
     start = time.perf_counter()
     run = run_tasks(run_scene, args_list, parallelism, desc="grasp", unit="scene")

@@ -2,7 +2,9 @@
 
 Perceive renders the default camera through the sensor model (depth noise,
 RGB exposure and noise; seeded by the episode's seed and the perception's
-count), takes detections from the instance masks, and asks the estimator
+count), takes detections from the learned detector (or, labelled as such,
+the renderer's instance masks; `grasping.detections` says which detections
+are objects to pick), and asks the estimator
 (INKL-Pose by default; ``oracle`` reads the simulator's ground truth and is
 labelled as such; ``geometric`` is the baseline). Plan (`grasping.planner`),
 execute with the mink controller through pre-grasp, approach, close, lift
@@ -31,8 +33,10 @@ import mujoco
 import numpy as np
 
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
+from grasping.detections import assign_detections
 from grasping.planner import Grasp, ObjectBelief, PlannerConfig, pick_order, plan
 from grasping.success import HoldMonitor, SuccessConfig, com_height
+from perception.detector import masks_for_pose
 from perception.types import Detection
 from sim.render import Frame, FrameRenderer
 from sim.robot import MAX_FINGER_OPENING_M
@@ -75,11 +79,15 @@ class PickResult:
     estimate: dict | None = None
     grasp: dict | None = None
     wall_s: float = 0.0
+    perception: dict | None = None
+    """Where the masks came from and, with the detector, how many it found and which it
+    set aside (`grasping.detections.Rejected`)."""
 
     def to_json(self) -> dict:
         return {"object_id": self.object_id, "category": self.category,
                 "success": self.success, "reason": self.reason, "clean": self.clean,
-                "estimate": self.estimate, "grasp": self.grasp, "wall_s": self.wall_s}
+                "estimate": self.estimate, "grasp": self.grasp, "wall_s": self.wall_s,
+                "perception": self.perception}
 
 
 @dataclass
@@ -98,19 +106,29 @@ class OracleEstimator:
         return out
 
 
-def _object_points(frame: Frame, object_id: int) -> np.ndarray:
+def _object_points(frame: Frame, object_id: int, mask: np.ndarray | None = None
+                   ) -> np.ndarray:
+    """World points of an object's mask (``mask``, or the renderer's for ``object_id``)."""
     from perception.preprocess import masked_points
 
-    cam = masked_points(frame.depth, frame.K, frame.mask(object_id))
+    cam = masked_points(frame.depth, frame.K, frame.mask(object_id) if mask is None else mask)
     return cam @ frame.T_world_cam[:3, :3].T + frame.T_world_cam[:3, 3]
 
 
-def estimated_beliefs(estimator, frame: Frame, ids: list[int], categories: dict[int, str]
+def renderer_detections(frame: Frame, ids: list[int], categories: dict[int, str]
+                        ) -> dict[int, Detection]:
+    """The renderer's instance masks as detections (score 1), by object id: the labelled
+    ``--masks renderer`` option."""
+    return {i: Detection(frame.mask(i), categories[i]) for i in ids}
+
+
+def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection]
                       ) -> tuple[dict[int, ObjectBelief], dict[int, dict], dict]:
     """Beliefs from a pose estimator (camera frame -> world), the estimates as JSON, and the
-    `PoseEstimate`s themselves, by object id."""
-    dets = [Detection(frame.mask(i), categories[i]) for i in ids]
-    estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, dets)
+    `PoseEstimate`s themselves, by object id; each belief's observed points come from its
+    detection's mask."""
+    ids = list(detections)
+    estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, list(detections.values()))
     beliefs, raw = {}, {}
     for i, e in zip(ids, estimates, strict=True):
         raw[i] = e.to_json()
@@ -119,7 +137,7 @@ def estimated_beliefs(estimator, frame: Frame, ids: list[int], categories: dict[
         T_cam_obj = np.eye(4)
         T_cam_obj[:3, :3], T_cam_obj[:3, 3] = e.R, e.t
         beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
-                                  _object_points(frame, i))
+                                  _object_points(frame, i, detections[i].mask))
     return beliefs, raw, dict(zip(ids, estimates, strict=True))
 
 
@@ -128,8 +146,11 @@ class Episode:
 
     def __init__(self, world: World, estimator, config: EpisodeConfig = EpisodeConfig(),
                  record_video: bool = False, on_tick=None, on_plan=None,
-                 sensor: SensorModel | None = SensorModel(), seed: int = 0):
+                 sensor: SensorModel | None = SensorModel(), seed: int = 0, detector=None):
+        """``detector``: an `perception.detector.InstanceDetector` whose detections the
+        estimator works from; None takes the renderer's masks (labelled so in reports)."""
         self.world, self.estimator, self.config = world, estimator, config
+        self.detector = detector
         self.sensor, self.seed = sensor, seed
         self.perceptions = 0
         self.controller = ArmController(world, config.controller)
@@ -145,6 +166,8 @@ class Episode:
         self.last_frame: Frame | None = None
         self.last_beliefs: dict[int, ObjectBelief] = {}
         self.last_estimates: dict = {}
+        self.last_detections: dict[int, Detection] = {}
+        self.last_perception: dict = {}
         self.last_grasp: Grasp | None = None
 
     # -- hooks ----------------------------------------------------------------------------
@@ -173,12 +196,33 @@ class Episode:
             raw = {i: {"category": b.category, "T_world_obj": b.T_world_obj.tolist(),
                        "size": b.size.tolist(), "valid": True, "reason": "oracle"}
                    for i, b in beliefs.items()}
+            self.last_perception = {"masks": "ground truth (oracle)"}
         else:
             categories = {o.id: o.category for o in self.world.objects}
-            beliefs, raw, self.last_estimates = estimated_beliefs(self.estimator, frame, ids,
-                                                                  categories)
+            if self.detector is None:
+                dets = renderer_detections(frame, ids, categories)
+                self.last_perception = {"masks": "renderer"}
+            else:
+                found = self.detector.detect(frame.rgb, frame.depth)
+                candidates = {o.id for o in self.world.objects if o.id not in self.parked}
+                kept, rejected = assign_detections(found, frame.depth, frame.K,
+                                                   frame.T_world_cam, frame.instances,
+                                                   candidates)
+                trimmed = masks_for_pose(list(kept.values()), frame.depth, frame.K)
+                dets = dict(zip(kept, trimmed, strict=True))
+                self.last_perception = {"masks": "detector", "detections": len(found),
+                                        "rejected": [r.to_json() for r in rejected]}
+            self.last_detections = dets
+            beliefs, raw, self.last_estimates = estimated_beliefs(self.estimator, frame, dets)
+            for i, e in raw.items():
+                if e["category"] != categories[i]:
+                    e["category_mismatch"] = categories[i]  # what the object really is
         self.last_beliefs = beliefs
         return beliefs, raw
+
+    def _unseen_reason(self) -> str:
+        """The failure reason of an object that got no estimate to plan from."""
+        return "nothing_detected" if self.detector is not None else "no_grasp_found"
 
     # -- picking ------------------------------------------------------------------------
     def run(self, max_picks: int | None = None) -> list[PickResult]:
@@ -204,16 +248,20 @@ class Episode:
             for o in self.world.objects:
                 if o.id not in attempted:
                     attempted.add(o.id)
-                    reason = raw.get(o.id, {}).get("reason") or "not detected"
-                    results.append(PickResult(o.id, o.category, False, "no_grasp_found",
-                                              estimate={"valid": False, "reason": reason},
-                                              wall_s=time.perf_counter() - start))
+                    estimate = raw.get(o.id)
+                    reason = (estimate or {}).get("reason") or "not detected"
+                    results.append(PickResult(
+                        o.id, o.category, False,
+                        "no_grasp_found" if estimate is not None else self._unseen_reason(),
+                        estimate={"valid": False, "reason": reason},
+                        wall_s=time.perf_counter() - start, perception=self.last_perception))
             return results
         target = remaining[0]
         attempted.add(target.object_id)
         others = [b for b in beliefs.values() if b.object_id != target.object_id]
         result = self.pick(target, others, raw.get(target.object_id))
         result.wall_s = time.perf_counter() - start
+        result.perception = self.last_perception
         results.append(result)
         return results
 
@@ -247,9 +295,11 @@ class Episode:
                 order.sort(key=lambda b: b.object_id == failed_last)
             result = self._first_graspable(order, beliefs, raw)
             if result is None:
-                stopped = "no grasp found"
+                unseen = self.detector is not None and not left & set(self.last_detections)
+                stopped = "nothing detected" if unseen else "no grasp found"
                 break
             result.wall_s = time.perf_counter() - start
+            result.perception = self.last_perception
             attempts.append(result)
             failed_last = None if result.success else result.object_id
             if len(attempts) >= 2 and not (attempts[-1].success or attempts[-2].success):
@@ -353,7 +403,8 @@ class ClearingRound:
     objects: int
     attempts: list[PickResult]
     stopped: str
-    """"table clear", "no grasp found", "two failures in a row" or "attempt limit"."""
+    """"table clear", "no grasp found", "nothing detected" (the detector found no object
+    left on the table), "two failures in a row" or "attempt limit"."""
 
     @property
     def removed(self) -> int:

@@ -3,9 +3,11 @@
 A viser server shows the world (through `sim.viewer.SceneView`) and a GUI:
 new scene (seed, objects, categories), perceive, pick one, pick all, pause /
 step / speed, the estimator (learned with the table refinement, the network
-alone, oracle, geometric), and a status panel
+alone, oracle, geometric), where the masks come from (the learned detector,
+or the renderer's, labelled so), and a status panel
 with success counters. Perceiving draws the camera frustum with its image,
-RGB / depth / mask images in the GUI, the observed points, predicted boxes
+RGB / depth images and the masks in the GUI (each detection tinted, with its
+category and score), the observed points, predicted boxes
 (orange) beside the ground-truth boxes (green), keypoints coloured by NOCS
 error (green 0 to red 0.2), and candidate grasps with the chosen one
 highlighted. Actions run one at a time on a worker thread; every viewer
@@ -28,12 +30,13 @@ from grasping.planner import candidate_grasps
 from perception.estimators import load_estimator
 from scenes.instance import parse_categories
 from scenes.layout import LAYOUTS, MAX_OBJECTS
-from sim.preview import colourise_depth, colourise_instances
+from sim.preview import colourise_depth, colourise_instances, draw_labelled_masks
 from sim.sensor import SensorModel
 from sim.viewer import GT_COLOR, PRED_COLOR, SceneView, nocs_error_colours
 from sim.world import World, WorldConfig
 
 ESTIMATORS = ("inkl-pose", "inkl-pose-network", "oracle", "geometric")
+MASK_SOURCES = ("detector", "renderer")
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,10 @@ class LiveConfig:
     """Textured objects, tables and floors (off: flat colours)."""
     sensor: bool = True
     """Perceive through the sensor models (depth noise, RGB exposure and noise)."""
+    masks: str = "detector"
+    """Where the first episode's masks come from: detector (learned) or renderer."""
+    detector: str | None = None
+    """Detector checkpoint folder (None: the shipped one)."""
 
     def world_config(self, seed: int) -> WorldConfig:
         return WorldConfig(textures=self.textures, look_seed=seed)
@@ -109,6 +116,8 @@ class LiveApp:
         with gui.add_folder("Pick"):
             self.estimator_in = gui.add_dropdown("estimator", ESTIMATORS,
                                                  initial_value="inkl-pose")
+            self.masks_in = gui.add_dropdown("masks", MASK_SOURCES,
+                                             initial_value=self.config.masks)
             gui.add_button("perceive").on_click(lambda _: self.actions.put("perceive"))
             gui.add_button("pick").on_click(lambda _: self.actions.put("pick"))
             gui.add_button("pick all").on_click(lambda _: self.actions.put("pick all"))
@@ -189,19 +198,28 @@ class LiveApp:
         self.episode = Episode(self.world, estimator, on_tick=self._tick,
                                sensor=SensorModel() if self.config.sensor else None,
                                seed=self.scene_seed,
-                               on_plan=self._show_plan)
+                               on_plan=self._show_plan, detector=self._detector())
         self.set_status(note)
+
+    def _detector(self):
+        if self.masks_in.value == "renderer":
+            return None
+        from perception.estimators import shared_detector
+
+        return shared_detector(self.config.detector)
 
     def _sync_estimator(self) -> None:
         estimator = self._estimator()
         if self.episode.estimator is not estimator:
             self.episode.estimator = estimator
+        self.episode.detector = self._detector()
 
     def _perceive(self) -> None:
         self._sync_estimator()
         beliefs, _ = self.episode.perceive()
         self._show_perception()
-        self.set_status(f"perceived {len(beliefs)} objects with {self.estimator_in.value}")
+        self.set_status(f"perceived {len(beliefs)} objects with {self.estimator_in.value}"
+                        f" ({self.masks_in.value} masks)")
 
     def _pick(self) -> None:
         self._sync_estimator()
@@ -244,7 +262,13 @@ class LiveApp:
         small = (slice(None, None, 2), slice(None, None, 2))
         self.rgb_img.image = frame.rgb[small]
         self.depth_img.image = colourise_depth(frame.depth)[small]
-        self.mask_img.image = colourise_instances(frame.instances)[small]
+        if ep.last_perception.get("masks") != "detector":
+            self.mask_img.image = colourise_instances(frame.instances)[small]
+        else:
+            dets = list(ep.last_detections.values())
+            self.mask_img.image = draw_labelled_masks(
+                frame.rgb, [d.mask for d in dets],
+                [f"{d.category} {d.score:.2f}" for d in dets])[small]
         h, w = frame.depth.shape
         self.view.show_camera("camera", frame.K, frame.T_world_cam, w, h, frame.rgb[small])
         beliefs = ep.last_beliefs

@@ -78,9 +78,31 @@ def generate(config: GenConfig, out: str | Path, progress: bool = True,
     With ``parallelism`` the shards are rendered by Ray workers; every shard is a
     function of its frame indices alone, so the files are the same whoever renders them.
     """
+    out = open_data_folder(out, {"format": FORMAT_VERSION, **asdict(config)})
+    paths = [shard_path(out, k) for k in range(-(-config.frames // config.frames_per_shard))]
+    render_missing_shards(render_shard, config, out, paths, _shard_complete,
+                          f"gen-data {config.split}", progress, parallelism)
+    return paths
+
+
+def render_missing_shards(render, config, out: Path, paths: list[Path], complete, desc: str,
+                          progress: bool, parallelism: Parallelism) -> None:
+    """Runs ``render(config, str(out), k)`` for every shard ``k`` whose file in ``paths`` is
+    not ``complete``, as tasks (`sim.parallel.run_tasks`); ``config`` has ``frames`` and
+    ``frames_per_shard``. The one loop behind both kinds of gen-data."""
+    todo = [k for k, path in enumerate(paths) if not complete(path)]
+    frames = [len(shard_frames(config, k)) for k in todo]
+    run = run_tasks(render, [(config, str(out), k) for k in todo], parallelism, desc=desc,
+                    unit="frame", weights=frames, progress=progress)
+    if run.retries:
+        print(f"gen-data: {run.retries} shard(s) were rendered again after a worker died")
+
+
+def open_data_folder(out: str | Path, meta: dict) -> Path:
+    """``out``, created, with ``meta`` written to its meta.json; `BadShard` when it already
+    holds data of other settings (a different frame count is a resumption, not a clash)."""
     out = ensure_writable_dir(out)
     meta_path = out / "meta.json"
-    meta = {"format": FORMAT_VERSION, **asdict(config)}
     if meta_path.exists():
         old = json.loads(meta_path.read_text())
         same = {k: v for k, v in old.items() if k != "frames"} == \
@@ -89,18 +111,11 @@ def generate(config: GenConfig, out: str | Path, progress: bool = True,
             raise BadShard(f"{out} holds data generated with other settings ({meta_path});"
                            " use another --out")
     atomic_write_text(meta_path, json.dumps(meta, indent=1))
-    n_shards = -(-config.frames // config.frames_per_shard)
-    todo = [k for k in range(n_shards) if not _shard_complete(shard_path(out, k))]
-    frames = [len(_shard_frames(config, k)) for k in todo]
-    run = run_tasks(render_shard, [(config, str(out), k) for k in todo], parallelism,
-                    desc=f"gen-data {config.split}", unit="frame", weights=frames,
-                    progress=progress)
-    if run.retries:
-        print(f"gen-data: {run.retries} shard(s) were rendered again after a worker died")
-    return [shard_path(out, k) for k in range(n_shards)]
+    return out
 
 
-def _shard_frames(config: GenConfig, k: int) -> range:
+def shard_frames(config, k: int) -> range:
+    """The frame indices of shard ``k`` (``config``: ``frames``, ``frames_per_shard``)."""
     first = k * config.frames_per_shard
     return range(first, min(first + config.frames_per_shard, config.frames))
 
@@ -109,7 +124,7 @@ def render_shard(config: GenConfig, out: str, k: int) -> int:
     """Renders shard ``k`` of ``config`` into ``out`` (atomically); returns its samples."""
     rows: dict[str, list] = {name: [] for name in ARRAYS}
     samples = 0
-    for frame, world, view in iter_frames(config.split, _shard_frames(config, k),
+    for frame, world, view in iter_frames(config.split, shard_frames(config, k),
                                           config.views_per_scene, config.max_objects,
                                           config.depth_noise, config.textures, config.layout):
         samples += _collect(rows, world, view, frame, config,
@@ -145,13 +160,15 @@ def _build(seed: int, n_objects: int, split: str, layout: str, config):
 
 
 def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects: int = 6,
-                sensor: bool = True, textures: bool = True, layout: str = "spread"):
+                sensor: bool = True, textures: bool = True, layout: str = "spread",
+                viewpoint=None):
     """Yields (frame index, world, rendered view) for each frame of ``frames``.
 
     Frames are grouped by ``views_per_scene``: a scene is built (its look:
     table and floor materials, lights, a table tint) at the first frame of
-    each group and seen from a random viewpoint per frame, through the sensor
-    models when ``sensor``. Everything follows from the frame indices.
+    each group and seen from a viewpoint per frame (``viewpoint(rng)`` -> T_world_cam,
+    default `sim.camera.random_viewpoint`), through the sensor models when ``sensor``.
+    Everything follows from the frame indices.
     """
     import os
 
@@ -162,6 +179,7 @@ def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects
     from sim.world import WorldConfig
 
     model = SensorModel() if sensor else None
+    viewpoint = viewpoint or random_viewpoint
     frame = frames.start
     while frame < frames.stop:
         rng = np.random.default_rng(frame_seed(split, frame))
@@ -173,7 +191,7 @@ def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects
         world.randomize_appearance(rng)
         with FrameRenderer(world) as renderer:
             for _ in range(min(views_per_scene, frames.stop - frame)):
-                world.set_camera(random_viewpoint(rng))
+                world.set_camera(viewpoint(rng))
                 view = renderer.render()
                 if model is not None:
                     view = model.apply(view, rng)
@@ -216,10 +234,10 @@ def _write_shard(path: Path, rows: dict[str, list]) -> None:
               "category": np.int8, "symmetric": bool, "handle_visible": bool, "frame": np.int32,
               "object_id": np.int16, "instance_seed": np.int64}
     arrays = {name: np.asarray(rows[name], dtype=dtypes[name]) for name in ARRAYS}
-    atomic_write(path, lambda tmp: _savez_fixed(tmp, arrays))
+    atomic_write(path, lambda tmp: savez_fixed(tmp, arrays))
 
 
-def _savez_fixed(path: Path, arrays: dict[str, np.ndarray]) -> None:
+def savez_fixed(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """``np.savez_compressed`` with fixed zip timestamps: the same arrays, the same bytes
     (numpy stamps each entry with the time of writing)."""
     import io

@@ -52,6 +52,15 @@ def shared_estimator(name: str, checkpoint: str | None = None, device: str = "cp
     return load_estimator(name, checkpoint, device, precision)
 
 
+@functools.cache
+def shared_detector(checkpoint: str | None = None):
+    """The instance detector of ``checkpoint`` (None: the shipped one), loaded once per
+    process, like `shared_estimator`."""
+    from perception.detector import InstanceDetector
+
+    return InstanceDetector.from_checkpoint(checkpoint)
+
+
 @dataclass(frozen=True)
 class EstimatorSpec:
     """An estimator by name and checkpoint: what a worker process needs to load it."""

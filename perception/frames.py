@@ -15,7 +15,9 @@ every command that reads frame folders:
 - A frame folder adds: every file present and decodable, sizes that agree
   with each other and with ``scene.json``'s camera, object ids that are
   unique non-negative integers, known categories, and an ``instances.png``
-  that holds no id ``scene.json`` does not list.
+  that holds no id ``scene.json`` does not list. A folder without
+  ``instances.png`` is a camera's frame: its masks must come from the
+  detector, and ``scene.json`` needs only the camera.
 
 Anything else raises `BadFrame` with a message that names the array or the
 file, what it got and what to do.
@@ -35,6 +37,8 @@ from scenes.errors import UserError
 from scenes.instance import UnknownCategory, check_category
 
 FRAME_FILES = ("rgb.png", "depth.npy", "instances.png", "scene.json")
+CAMERA_FRAME_FILES = ("rgb.png", "depth.npy", "scene.json")
+"""What a frame needs when its masks come from the detector (scene.json: the camera)."""
 PLAUSIBLE_DEPTH_M = (0.05, 20.0)
 """Range (m) the median depth return of a frame must fall in."""
 
@@ -119,8 +123,8 @@ class FrameFolder:
     """(H, W, 3) uint8."""
     depth: np.ndarray
     """(H, W) float32 metres."""
-    instances: np.ndarray
-    """(H, W) int32 object id, -1 = background."""
+    instances: np.ndarray | None
+    """(H, W) int32 object id, -1 = background; None when the folder has no instances.png."""
     K: np.ndarray
     """(3, 3) intrinsics."""
     scene: dict
@@ -133,6 +137,9 @@ class FrameFolder:
 
     def detections(self) -> list[Detection]:
         """One detection per scene object, from the instance masks (labelled: the renderer's)."""
+        if self.instances is None:
+            raise BadFrame("this frame folder has no instances.png: take its masks from the"
+                           " detector (--masks detector)")
         return [Detection(self.instances == o["id"], o["category"]) for o in self.objects]
 
 
@@ -143,18 +150,21 @@ def read_frame_folder(folder: str | Path) -> FrameFolder:
     if not folder.is_dir():
         raise BadFrame(f"frame folder {folder} does not exist; write one with"
                        " `inkl-grasp render --out DIR`")
-    missing = [f for f in FRAME_FILES if not (folder / f).is_file()]
+    missing = [f for f in CAMERA_FRAME_FILES if not (folder / f).is_file()]
     if missing:
         raise BadFrame(f"frame folder {folder} lacks {', '.join(missing)};"
                        " write one with `inkl-grasp render --out DIR`")
-    scene = _read_scene(folder / "scene.json")
+    has_instances = (folder / "instances.png").is_file()
+    scene = _read_scene(folder / "scene.json", objects_required=has_instances)
     rgb = _read_rgb(folder / "rgb.png")
     depth = _read_depth(folder / "depth.npy")
-    instances = _read_instances(folder / "instances.png")
+    instances = _read_instances(folder / "instances.png") if has_instances else None
     camera = scene["camera"]
     want = (camera["height"], camera["width"])
-    for name, shape in (("rgb.png", rgb.shape[:2]), ("depth.npy", depth.shape),
-                        ("instances.png", instances.shape)):
+    shapes = [("rgb.png", rgb.shape[:2]), ("depth.npy", depth.shape)]
+    if instances is not None:
+        shapes.append(("instances.png", instances.shape))
+    for name, shape in shapes:
         if shape != want:
             raise BadFrame(f"{folder / name} is {shape[1]}x{shape[0]} but scene.json's camera"
                            f" is {want[1]}x{want[0]}")
@@ -164,14 +174,15 @@ def read_frame_folder(folder: str | Path) -> FrameFolder:
     except BadFrame as err:
         raise BadFrame(f"{folder / 'scene.json'}: camera {err}") from None
     ids = {o["id"] for o in scene["objects"]}
-    stray = sorted(set(np.unique(instances[instances >= 0]).tolist()) - ids)
+    stray = [] if instances is None else \
+        sorted(set(np.unique(instances[instances >= 0]).tolist()) - ids)
     if stray:
         raise BadFrame(f"{folder / 'instances.png'} holds object ids {stray[:5]} that"
                        f" scene.json does not list (pixel = id + 1, 0 = background)")
     return FrameFolder(rgb, depth, instances, K, scene)
 
 
-def _read_scene(path: Path) -> dict:
+def _read_scene(path: Path, objects_required: bool = True) -> dict:
     try:
         scene = json.loads(path.read_text())
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
@@ -183,6 +194,8 @@ def _read_scene(path: Path) -> dict:
         if not _is_int(camera[key]) or camera[key] < 1:
             raise BadFrame(f"{path}: camera '{key}' must be a positive integer, got"
                            f" {camera[key]!r}")
+    if not objects_required:
+        scene.setdefault("objects", [])
     objects = scene.get("objects")
     if not isinstance(objects, list):
         raise BadFrame(f"{path} needs a list under 'objects'")

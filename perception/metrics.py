@@ -173,12 +173,14 @@ def summarise(results: list[ObjectResult]) -> dict:
             "per_category": per}
 
 
-def markdown_table(summary: dict, title: str) -> str:
-    """A per-category markdown table of a `summarise` result."""
+RENDERER_NOTE = "accuracies in %, one prediction per object from the renderer's masks"
+
+
+def markdown_table(summary: dict, title: str, note: str = RENDERER_NOTE) -> str:
+    """A per-category markdown table of a `summarise` (or `NocsMAP.summary`) result."""
     cols = ["iou25", "iou50", "iou75", "legacy_iou50", "legacy_iou75", "5deg2cm", "5deg5cm",
             "10deg2cm", "10deg5cm"]
-    lines = [f"**{title}** ({summary['n_objects']} objects; accuracies in %, one prediction per"
-             " object from the renderer's masks)", "",
+    lines = [f"**{title}** ({summary['n_objects']} objects; {note})", "",
              "| category | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
     rows = list(summary["per_category"].items()) + [("**mean**", summary["mean"])]
     for name, values in rows:

@@ -30,6 +30,27 @@ def colourise_instances(instances: np.ndarray) -> np.ndarray:
     return out
 
 
+def draw_labelled_masks(rgb: np.ndarray, masks: list[np.ndarray], labels: list[str],
+                        alpha: float = 0.5) -> np.ndarray:
+    """(H, W, 3) uint8: ``rgb`` with each (H, W) bool mask tinted in its own colour and its
+    label written at the mask's top-left corner (detections: category and score)."""
+    from PIL import ImageDraw
+
+    palette = (np.random.default_rng(3).uniform(60, 255, (256, 3))).astype(np.float32)
+    out = rgb.astype(np.float32)
+    corners = []
+    for k, mask in enumerate(masks):
+        out[mask] = (1 - alpha) * out[mask] + alpha * palette[k % 256]
+        ys, xs = np.nonzero(mask)
+        corners.append((int(xs.min()), max(0, int(ys.min()) - 12)) if len(ys) else None)
+    image = Image.fromarray(out.astype(np.uint8))
+    draw = ImageDraw.Draw(image)
+    for k, (corner, label) in enumerate(zip(corners, labels, strict=True)):
+        if corner is not None:
+            draw.text(corner, label, fill=tuple(int(c) for c in palette[k % 256]))
+    return np.asarray(image)
+
+
 def save_preview(path: str | Path, frame) -> Path:
     """Writes RGB | depth | instances as one PNG."""
     strip = np.concatenate([frame.rgb, colourise_depth(frame.depth),

@@ -6,11 +6,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from perception.commands.masks import MaskFlags
 from sim.commands.scene import SceneArgs
 
 
 @dataclass
-class Pick(SceneArgs):
+class Pick(SceneArgs, MaskFlags):
     """Pick up every object of a scene with the Panda; writes report.json and video.mp4."""
 
     out: Path = Path("out/pick")
@@ -45,6 +46,7 @@ class Pick(SceneArgs):
         world = self.build_world()
         estimator = (OracleEstimator(world) if self.estimator == "oracle"
                      else load_estimator(self.estimator, self.checkpoint))
+        detector = self.load_detector() if self.estimator != "oracle" else None
         recorder = None
         if self.record is not None:
             from sim.viewer import EpisodeRecorder
@@ -52,14 +54,15 @@ class Pick(SceneArgs):
             recorder = EpisodeRecorder(world)
         episode = Episode(world, estimator, record_video=self.video,
                           on_tick=recorder.tick if recorder else None, sensor=self.sensor(),
-                          seed=self.seed)
+                          seed=self.seed, detector=detector)
         if recorder:
             recorder.attach(episode)
         clearing = episode.clear() if self.protocol == "clear" else None
         results = clearing.attempts if clearing is not None else episode.run()
         episode.close()
-        report = EpisodeReport(self.seed, self.estimator, results, self.world_record(),
-                               clearing).to_json()
+        masks = "ground truth (oracle)" if self.estimator == "oracle" else self.masks
+        report = EpisodeReport(self.seed, self.estimator, results,
+                               {**self.world_record(), "masks": masks}, clearing).to_json()
         ensure_writable_dir(self.out)
         atomic_write_text(self.out / "report.json", json.dumps(report, indent=1))
         if self.video and episode.frames:
@@ -72,7 +75,8 @@ class Pick(SceneArgs):
             recorder.save(self.record)
         label = " (ground-truth poses)" if self.estimator == "oracle" else ""
         world = ", ".join([("textured" if self.textures else "flat colours"),
-                           ("sensor noise" if self.depth_noise else "perfect images")])
+                           ("sensor noise" if self.depth_noise else "perfect images"),
+                           f"{masks} masks"])
         print(f"seed {self.seed}, estimator {self.estimator}{label} ({world}):")
         print("| object | category | result | grasp | clean | wall s |")
         print("|---|---|---|---|---|---|")

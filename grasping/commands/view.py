@@ -7,11 +7,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from perception.commands.masks import MaskFlags
 from sim.commands.scene import WorldFlags
 
 
 @dataclass
-class View(WorldFlags):
+class View(WorldFlags, MaskFlags):
     """Serve the live pick-up in viser's web viewer (prints the URL)."""
 
     port: int = 8080
@@ -36,7 +37,8 @@ class View(WorldFlags):
                                  objects=self.objects,
                                  scene=str(self.scene) if self.scene else None,
                                  layout=self.layout, textures=self.textures,
-                                 sensor=self.depth_noise),
+                                 sensor=self.depth_noise, masks=self.masks,
+                                 detector=str(self.detector) if self.detector else None),
                       self.checkpoint)
         print(f"inkl-grasp viewer at {app.url()}  (Ctrl-C stops it)", flush=True)
         try:

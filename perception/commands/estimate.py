@@ -32,6 +32,12 @@ class Estimate:
     """cpu, cuda, or auto (a GPU when torch sees one)."""
     precision: Precision = "fp32"
     """fp32, or bf16 mixed precision for the network."""
+    masks: Literal["auto", "detector", "renderer"] = "auto"
+    """detector: the learned instance detector; renderer: the frame's instances.png and
+    scene.json categories (labelled so); auto: renderer when the folder has instances.png,
+    else the detector."""
+    detector: Path | None = None
+    """Detector checkpoint folder (default: the shipped one)."""
 
     def run(self) -> None:
         import json
@@ -42,30 +48,67 @@ class Estimate:
 
         check_writable_file(self.out)
         frame = read_frame_folder(self.frame)
-        objects = frame.objects
+        masks = self.masks
+        if masks == "auto":
+            masks = "renderer" if frame.instances is not None else "detector"
         est = load_estimator(self.estimator, self.checkpoint, self.device,
                              self.precision)
         start = time.perf_counter()
-        estimates = est.estimate(frame.rgb, frame.depth, frame.K, frame.detections())
+        if masks == "renderer":
+            objects = [dict(o, detector_score=None) for o in frame.objects]
+            detections = frame.detections()
+        else:
+            from perception.detector import masks_for_pose
+
+            objects, detections = _detected_objects(frame, self.detector)
+            if not detections:
+                raise NothingEstimated(f"the detector found no object in {self.frame}")
+            detections = masks_for_pose(detections, frame.depth, frame.K)
+        estimates = est.estimate(frame.rgb, frame.depth, frame.K, detections)
         seconds = time.perf_counter() - start
         if not any(e.valid for e in estimates):
             reasons = "; ".join(f"{o['id']}: {e.reason}"
                                 for o, e in zip(objects, estimates, strict=True))
             raise NothingEstimated(f"none of the {len(objects)} objects of {self.frame} could"
                                    f" be estimated ({reasons or 'the frame lists no objects'})")
-        record = {"estimator": self.estimator,
+        record = {"estimator": self.estimator, "masks": masks,
                   "checkpoint": str(getattr(est, "checkpoint", None) or ""),
-                  "estimates": [{"object_id": o["id"], **e.to_json()}
+                  "estimates": [{"object_id": o["id"], **e.to_json(),
+                                 **({"detection": o["detection"]} if "detection" in o else {})}
                                 for o, e in zip(objects, estimates, strict=True)]}
         ensure_writable_dir(self.out.parent)
         atomic_write_text(self.out, json.dumps(record, indent=1))
         valid = sum(e.valid for e in estimates)
         print(f"{valid}/{len(estimates)} objects estimated in {seconds * 1000:.0f} ms"
-              f" -> {self.out}")
+              f" ({masks} masks) -> {self.out}")
         for o, e in zip(objects, estimates, strict=True):
             refined = f" ({e.refinement})" if e.refinement else ""
-            print(f"  {o['id']}: {o['category']:7s} {'ok' if e.valid else e.reason}{refined}"
+            name = o["id"] if o["id"] is not None else f"detection {o['detection']}"
+            print(f"  {name}: {e.category:7s} {'ok' if e.valid else e.reason}{refined}"
                   + _distance_to_truth(o, e))
+
+
+def _detected_objects(frame, checkpoint) -> tuple[list[dict], list]:
+    """The detector's detections of a frame folder, and per detection the scene object it
+    covers most (its ``id`` and ground truth, when the folder has instances.png and the
+    object covers at least half the mask; else ``id`` None)."""
+    import numpy as np
+
+    from perception.estimators import shared_detector
+
+    detections = shared_detector(str(checkpoint) if checkpoint else None).detect(
+        frame.rgb, frame.depth)
+    by_id = {o["id"]: o for o in frame.objects}
+    objects = []
+    for k, det in enumerate(detections):
+        match = {"id": None, "detection": k}
+        if frame.instances is not None:
+            ids, counts = np.unique(frame.instances[det.mask], return_counts=True)
+            best = int(np.argmax(counts))
+            if ids[best] >= 0 and counts[best] >= det.mask.sum() / 2:
+                match = {**by_id[int(ids[best])], "detection": k}
+        objects.append({**match, "detector_score": det.score})
+    return objects, detections
 
 
 def _distance_to_truth(obj: dict, estimate) -> str:

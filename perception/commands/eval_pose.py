@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from perception.commands.masks import MaskFlags
 from perception.config import Device, Precision
 from scenes.errors import UserError
 from scenes.splits import Split
@@ -13,7 +14,7 @@ from sim.commands.scene import ParallelFlags, WorldFlags
 
 
 @dataclass
-class EvalPose(WorldFlags, ParallelFlags):
+class EvalPose(WorldFlags, ParallelFlags, MaskFlags):
     """NOCS metrics of the estimator, the geometric baseline and an oracle on rendered frames."""
 
     out: Path
@@ -32,6 +33,10 @@ class EvalPose(WorldFlags, ParallelFlags):
     """cpu, cuda, or auto (a GPU when torch sees one)."""
     precision: Precision = "fp32"
     """fp32, or bf16 mixed precision for the network."""
+    masks: Literal["detector", "renderer"] = field(default="renderer", kw_only=True)
+    """renderer: one prediction per object from the instance masks (accuracies); detector:
+    also the learned detector's detections on the same frames (NOCS mAP, and accuracies
+    over the objects)."""
 
     def run(self) -> None:
         import json
@@ -52,7 +57,8 @@ class EvalPose(WorldFlags, ParallelFlags):
         summary = evaluate(spec if not parallelism.serial else est, self.frames, self.split,
                            sensor=self.depth_noise, textures=self.textures,
                            layout=self.layout, max_objects=self.max_objects,
-                           parallelism=parallelism)
+                           parallelism=parallelism, masks=self.masks,
+                           detector=str(self.detector) if self.detector else None)
         summary["checkpoint"] = str(est.checkpoint)
         if summary["retries"]:
             print(f"eval-pose: {summary['retries']} chunk(s) were run again after a worker"

@@ -1,4 +1,5 @@
-"""`inkl-grasp gen-data`: rendered per-object training samples in resumable shards."""
+"""`inkl-grasp gen-data`: rendered training data in resumable shards: per-object samples for
+the pose network, or whole frames for the instance detector (``--target detector``)."""
 
 from __future__ import annotations
 
@@ -14,10 +15,13 @@ from sim.commands.scene import ParallelFlags, WorldFlags
 
 @dataclass
 class GenData(WorldFlags, ParallelFlags):
-    """Render per-object training samples into compressed, resumable shards."""
+    """Render training data (pose samples or detector frames) into resumable shards."""
 
     out: Path
     """Output folder (shards + meta.json); an interrupted run resumes where it stopped."""
+    target: Literal["pose", "detector"] = "pose"
+    """pose: per-object samples for `train`; detector: whole frames (half resolution, with
+    instance and category maps) for `train-detector`."""
     split: Split = "train"
     """Instance and scene seeds to draw from."""
     frames: int = 1000
@@ -41,6 +45,17 @@ class GenData(WorldFlags, ParallelFlags):
             raise UserError(f"--max-objects must be 1-12, got {self.max_objects}")
         parallelism = self.parallelism()  # checks --workers before anything is written
         start = time.perf_counter()
+        if self.target == "detector":
+            from perception.detector_data import DetectorDataConfig, generate_detector_frames
+
+            config = DetectorDataConfig(
+                split=self.split, frames=self.frames, views_per_scene=self.views_per_scene,
+                max_objects=self.max_objects, layout=self.layout,
+                depth_noise=self.depth_noise, textures=self.textures)
+            shards = generate_detector_frames(config, self.out, parallelism=parallelism)
+            print(f"{len(shards)} shards of {self.split} detector frames in {self.out}"
+                  f" ({time.perf_counter() - start:.0f} s)")
+            return
         config = GenConfig(split=self.split, frames=self.frames,
                            views_per_scene=self.views_per_scene, crop_size=self.crop_size,
                            depth_noise=self.depth_noise, textures=self.textures,

@@ -58,3 +58,37 @@ def test_pick_reports_every_attempt_and_the_round(tmp_path):
     assert np.isclose(s["dr"], s["removed"] / 3)
     for pick in report["picks"]:
         assert pick["success"] or pick["reason"]
+
+
+class BlindDetector:
+    """Finds nothing, ever."""
+
+    def detect(self, rgb, depth):
+        return []
+
+
+class FarDetector:
+    """Finds one 'camera' in the farthest depth returns (the floor, the table's far end):
+    nothing to pick."""
+
+    def detect(self, rgb, depth):
+        from perception.types import Detection
+
+        far = depth >= np.percentile(depth[depth > 0], 97)
+        return [Detection(far, "camera", 0.9)]
+
+
+@pytest.mark.parametrize("detector, rejected", [(BlindDetector(), []),
+                                                (FarDetector(), ["off_table"])])
+def test_a_detector_that_finds_no_object_ends_the_round_with_the_reason(detector, rejected):
+    from perception.baseline import GeometricBaseline
+
+    world = World.from_layout(1, 2, config=WorldConfig(look_seed=1))
+    episode = Episode(world, GeometricBaseline(), seed=1, detector=detector)
+    cleared = episode.clear()
+    results = episode.run()  # every object once: each one named as never detected
+    episode.close()
+    assert cleared.stopped == "nothing detected" and cleared.attempts == []
+    assert [r.reason for r in results] == ["nothing_detected"] * 2
+    assert results[0].perception["masks"] == "detector"
+    assert [r["reason"] for r in results[0].perception["rejected"]] == rejected

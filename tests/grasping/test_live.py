@@ -32,6 +32,16 @@ def test_perceive_draws_overlays(app):
     assert app.rgb_img.image.shape[2] == 3 and app.rgb_img.image.std() > 5
 
 
+def test_perceiving_with_the_detector_shows_its_masks_and_labels(app):
+    app.estimator_in.value, app.masks_in.value = "geometric", "detector"
+    _run(app, "perceive")
+    assert "detector masks" in app.status.content
+    assert app.episode.last_perception["masks"] == "detector"
+    tinted = app.mask_img.image.astype(int) - app.rgb_img.image.astype(int)
+    assert (abs(tinted) > 0).any() == bool(app.episode.last_detections)
+    app.estimator_in.value = "oracle"
+
+
 def test_pick_updates_the_counters(app):
     _run(app, "pick")
     assert app.counters["attempted"] == 1

@@ -9,7 +9,7 @@ estimator picks a few at most) fails them and noise does not.
 import pytest
 
 from grasping.episode import Episode, OracleEstimator
-from perception.estimators import load_estimator
+from perception.estimators import load_estimator, shared_detector
 from scenes.instance import CATEGORIES
 from scenes.layout import sample_layout
 from sim.world import World, WorldConfig
@@ -20,18 +20,20 @@ ORACLE_FLOOR = 10  # of 12 single-object episodes
 LEARNED_FLOOR = 10  # two below: estimates differ a little across CPUs, and physics with them
 
 
-def _run(seed: int, categories, estimator_for):
-    # The world users see: textured, each seed its own table and lights, the sensor on.
+def _run(seed: int, categories, estimator_for, detector=None):
+    # The world users see: textured, each seed its own table and lights, the sensor on,
+    # the learned detector's masks (the oracle needs none).
     world = World.build(sample_layout(seed, 1, categories), WorldConfig(look_seed=seed))
-    episode = Episode(world, estimator_for(world), seed=seed)
+    episode = Episode(world, estimator_for(world), seed=seed, detector=detector)
     try:
         return episode.run()
     finally:
         episode.close()
 
 
-def _check_floor(name: str, estimator_for, floor: int) -> None:
-    results = [r for c in CATEGORIES for s in SEEDS for r in _run(s, (c,), estimator_for)]
+def _check_floor(name: str, estimator_for, floor: int, detector=None) -> None:
+    results = [r for c in CATEGORIES for s in SEEDS
+               for r in _run(s, (c,), estimator_for, detector)]
     assert len(results) == len(CATEGORIES) * len(SEEDS)
     succeeded = sum(r.success for r in results)
     failures = [(r.category, r.reason) for r in results if not r.success]
@@ -53,7 +55,7 @@ def test_the_shipped_checkpoint_clears_packed_scenes_above_its_floor():
     removed, attempts = 0, 0
     for seed in CLUTTER_SEEDS:
         world = World.from_layout(seed, 4, layout="packed", config=WorldConfig(look_seed=seed))
-        episode = Episode(world, estimator, seed=seed)
+        episode = Episode(world, estimator, seed=seed, detector=shared_detector())
         cleared = episode.clear()
         episode.close()
         removed, attempts = removed + cleared.removed, attempts + len(cleared.attempts)
@@ -70,4 +72,4 @@ def test_oracle_picks_every_category():
 def test_the_shipped_checkpoint_picks_above_its_floor():
     """The demo's own path: estimated poses from the shipped checkpoint drive the grasps."""
     estimator = load_estimator("inkl-pose", None)
-    _check_floor("inkl-pose", lambda world: estimator, LEARNED_FLOOR)
+    _check_floor("inkl-pose", lambda world: estimator, LEARNED_FLOOR, shared_detector())

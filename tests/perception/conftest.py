@@ -42,3 +42,15 @@ def render_tiny_data(out, frames: int, views_per_scene: int, frames_per_shard: i
 def tiny_data(tmp_path_factory):
     """Six rendered val frames in two shards."""
     return render_tiny_data(tmp_path_factory.mktemp("tiny_data"), 6, 3, 3)
+
+
+@pytest.fixture(scope="session")
+def detector_frames(tmp_path_factory):
+    """Six detector frames (val split, mixed layouts, up to 5 objects) in two shards."""
+    from perception.detector_data import DetectorDataConfig, generate_detector_frames
+
+    out = tmp_path_factory.mktemp("detector_frames")
+    generate_detector_frames(DetectorDataConfig(split="val", frames=6, views_per_scene=3,
+                                                frames_per_shard=3, max_objects=5),
+                             out, progress=False)
+    return out

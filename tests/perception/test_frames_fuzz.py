@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from grasping.cli import main
+from perception.frames import CAMERA_FRAME_FILES as REQUIRED
 from perception.frames import FRAME_FILES as FILES
 from perception.frames import BadFrame, read_frame_folder
 from perception.types import Detection
@@ -55,7 +56,8 @@ def _edit_image(folder, name, edit):
 
 # -- the ways a frame folder breaks: (folder, draw) -> None ---------------------------------
 def drop_file(folder, draw):
-    (folder / draw(st.sampled_from(FILES))).unlink()
+    # Without instances.png a folder is still a camera's frame (the detector's masks).
+    (folder / draw(st.sampled_from(REQUIRED))).unlink()
 
 
 def truncate_file(folder, draw):

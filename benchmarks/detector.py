@@ -1,0 +1,100 @@
+"""The instance detector: mask AP per category, category accuracy, and time per frame.
+
+    python -m benchmarks.detector                        # 200 spread + 200 pile test frames
+    python -m benchmarks.detector --rows spread:6 --frames 50
+
+Frames are rendered as `eval-pose` renders them (test-split instances and
+scenes, random viewpoints, textured, the sensor on), 640 x 480. Mask AP is
+COCO's (`perception.mask_ap`, pycocotools) at IoU 0.50 and 0.75; objects
+with fewer than 32 visible pixels are ignored (COCO's crowd rule). Category
+accuracy: the share of detections matched to an object (mask IoU >= 0.5)
+that name its category. Time: `InstanceDetector.detect` on one frame with
+2 torch threads (network and grouping), median and mean.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+MIN_OBJECT_PX = 32
+"""Objects smaller than this (pixels) are ignored: the episode's own visibility cut."""
+
+
+def measure(layout: str, max_objects: int, frames: int, detector, sensor: bool = True,
+            textures: bool = True) -> tuple[dict, list[float]]:
+    """Mask AP summary and per-frame detection times (ms) on ``frames`` test frames."""
+    from tqdm import tqdm
+
+    from perception.data import iter_frames
+    from perception.mask_ap import MaskAPAccumulator
+
+    acc, times = MaskAPAccumulator(), []
+    views = iter_frames("test", range(frames), max_objects=max_objects, sensor=sensor,
+                        textures=textures, layout=layout)
+    for _, world, view in tqdm(views, total=frames, desc=f"detector {layout}", unit="frame"):
+        start = time.perf_counter()
+        dets = detector.detect(view.rgb, view.depth)
+        times.append(1000 * (time.perf_counter() - start))
+        objects = [o for o in world.objects if view.mask(o.id).any()]
+        acc.add([view.mask(o.id) for o in objects], [o.category for o in objects], dets,
+                min_area=MIN_OBJECT_PX)
+    return acc.summary(), times
+
+
+def table(rows: dict) -> str:
+    from scenes.instance import CATEGORIES
+
+    lines = ["| frames | metric | " + " | ".join(CATEGORIES) + " | mean |",
+             "|---" * (len(CATEGORIES) + 3) + "|"]
+    for name, s in rows.items():
+        for key in ("ap50", "ap75"):
+            cells = [f"{s['per_category'][c][key]:.1f}" if c in s["per_category"] else "-"
+                     for c in CATEGORIES]
+            lines.append(f"| {name} | mask {key.upper()} | " + " | ".join(cells)
+                         + f" | **{s[key]:.1f}** |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rows", default="spread:6,pile:10",
+                        help="layout:max objects, comma-separated")
+    parser.add_argument("--frames", type=int, default=200, help="test frames per row")
+    parser.add_argument("--detector", default=None, help="checkpoint (default: shipped)")
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    if args.frames < 1:
+        raise SystemExit(f"benchmarks.detector: error: --frames must be at least 1, got"
+                         f" {args.frames}")
+    import torch
+
+    from perception.detector import InstanceDetector
+
+    torch.set_num_threads(args.threads)
+    detector = InstanceDetector.from_checkpoint(args.detector)
+    rows, stats = {}, []
+    for row in args.rows.split(","):
+        layout, n = row.split(":")
+        summary, times = measure(layout, int(n), args.frames, detector)
+        name = f"{layout} (1-{n} objects)"
+        rows[name] = summary
+        stats.append(f"- {name}: {summary['frames']} frames, {summary['objects']} objects,"
+                     f" {summary['detections']} detections; category correct on"
+                     f" {summary['category_accuracy']:.1f} % of {summary['matched']} matched;"
+                     f" {np.median(times):.0f} ms median, {np.mean(times):.0f} ms mean a frame")
+    print(f"# Detector benchmark ({detector.checkpoint}; test split, textured, sensor noise,"
+          f" 640x480, {args.threads} threads)\n")
+    print(table(rows))
+    print()
+    print("\n".join(stats))
+
+
+if __name__ == "__main__":
+    main()

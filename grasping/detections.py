@@ -1,0 +1,96 @@
+"""Which detections are objects to pick, and which simulated object each one is.
+
+The detector (`perception.detector`) sees the whole image: the robot, the
+floor and objects already picked and parked beside the table may all come
+out as detections, and the detector reports every candidate with its score
+(mask AP needs the unlikely ones too). A detection is kept when it scores at
+least `MIN_SCORE` (``low_score`` otherwise), its observed points lie over
+the pick area, above the table top and below the arm's height at home
+(``off_table`` otherwise; ``no_depth`` when its mask holds no depth return).
+The grasp is planned from the detection and its estimate alone; only the
+scoring needs to know which simulated object the hand went for, so each
+kept detection is labelled with the object whose renderer mask it overlaps
+most (``unmatched`` when it overlaps none, e.g. the robot; ``duplicate`` for
+a second, lower-scoring detection of an object already detected).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.preprocess import masked_points
+from perception.types import Detection
+from scenes.layout import PickArea
+
+WORKSPACE_MARGIN_M = 0.12
+"""How far outside the pick area (m) a detection's points may lie (packs and piles spill)."""
+MAX_HEIGHT_M = 0.40
+"""Points higher above the table than this (m) are the arm, not an object."""
+MIN_SCORE = 0.3
+"""Detections scoring less are not acted on (the detector's scores: centre peak height
+times the mean class probability over the mask)."""
+MIN_OVERLAP = 0.3
+"""Share of a detection's mask that must cover one object for it to be that object."""
+
+
+@dataclass
+class Rejected:
+    """A detection that was not kept, and why."""
+
+    category: str
+    score: float
+    reason: str
+    """"low_score", "off_table", "no_depth", "unmatched" or "duplicate"."""
+
+    def to_json(self) -> dict:
+        return {"category": self.category, "score": self.score, "reason": self.reason}
+
+
+def on_pick_area(points_world: np.ndarray, area: PickArea = PickArea()) -> bool:
+    """Whether the median of (N, 3) world points lies over the pick area (with margin),
+    above the table top (z = 0) and below `MAX_HEIGHT_M`."""
+    x, y, z = np.median(points_world, axis=0)
+    m = WORKSPACE_MARGIN_M
+    return bool(area.x_range[0] - m <= x <= area.x_range[1] + m
+                and area.y_range[0] - m <= y <= area.y_range[1] + m
+                and -0.01 <= z <= MAX_HEIGHT_M)
+
+
+def assign_detections(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
+                      T_world_cam: np.ndarray, instances: np.ndarray, candidates: set[int],
+                      min_score: float = MIN_SCORE
+                      ) -> tuple[dict[int, Detection], list[Rejected]]:
+    """The detections kept, by the id of the simulated object each one is, and the rest.
+
+    Args:
+        detections: highest score first.
+        depth: (H, W) metres; K (3, 3); T_world_cam (4, 4).
+        instances: (H, W) the renderer's object ids (-1 none), for labelling only.
+        candidates: ids of the objects that may be picked (on the table, not parked).
+    """
+    kept: dict[int, Detection] = {}
+    rejected: list[Rejected] = []
+    for det in sorted(detections, key=lambda d: -d.score):
+        if det.score < min_score:
+            rejected.append(Rejected(det.category, det.score, "low_score"))
+            continue
+        cam = masked_points(depth, K, det.mask)
+        if len(cam) == 0:
+            rejected.append(Rejected(det.category, det.score, "no_depth"))
+            continue
+        if not on_pick_area(cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]):
+            rejected.append(Rejected(det.category, det.score, "off_table"))
+            continue
+        ids, counts = np.unique(instances[det.mask], return_counts=True)
+        share = {int(i): c / det.mask.sum() for i, c in zip(ids, counts, strict=True)
+                 if int(i) in candidates}
+        best = max(share, key=share.get, default=None)
+        if best is None or share[best] < MIN_OVERLAP:
+            rejected.append(Rejected(det.category, det.score, "unmatched"))
+        elif best in kept:
+            rejected.append(Rejected(det.category, det.score, "duplicate"))
+        else:
+            kept[best] = det
+    return kept, rejected

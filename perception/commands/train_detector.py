@@ -1,0 +1,62 @@
+"""`inkl-grasp train-detector`: the instance detector on rendered frames, resumable."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from scenes.errors import UserError
+
+
+@dataclass
+class TrainDetector:
+    """Train the RGB-D instance detector on `gen-data --target detector` frames (resumes
+    when RUN holds a run)."""
+
+    data: Path
+    """Folder of training frames (gen-data --target detector)."""
+    out: Path
+    """Run folder: last/ checkpoint, train_state.pt, log.csv, val.csv."""
+    val: Path | None = None
+    """Folder of validation frames, for mask AP during training."""
+    steps: int = 4000
+    """Optimizer steps in all (the learning-rate schedule spans them)."""
+    batch_size: int = 8
+    """Frames per step."""
+    lr: float = 3e-3
+    """Peak learning rate (one-cycle)."""
+    width: float = 1.0
+    """Channel-width multiplier of the network."""
+    threads: int = 2
+    """torch CPU threads."""
+    seed: int = 0
+    """Seeds sampling, augmentation and initialisation."""
+    val_every: int = 500
+    """Steps between validations on --val."""
+
+    def run(self) -> None:
+        from perception.detector_data import load_detector_shard
+        from perception.detector_train import DetectorTrainConfig, train_detector
+        from scenes.files import ensure_writable_dir
+
+        for name, value in (("--steps", self.steps), ("--batch-size", self.batch_size),
+                            ("--threads", self.threads), ("--val-every", self.val_every)):
+            if value < 1:
+                raise UserError(f"{name} must be at least 1, got {value}")
+        if not self.lr > 0 or not self.width > 0:
+            raise UserError(f"--lr and --width must be positive, got {self.lr}, {self.width}")
+        for folder in (self.data, self.val):
+            if folder is not None:
+                shards = sorted(Path(folder).glob("frames_*.npz"))
+                if not shards:
+                    raise UserError(f"{folder} holds no detector frames; write them with"
+                                    " `inkl-grasp gen-data --target detector --out`")
+                load_detector_shard(shards[0])
+        ensure_writable_dir(self.out)
+        config = DetectorTrainConfig(steps=self.steps, batch_size=self.batch_size, lr=self.lr,
+                                     width=self.width, threads=self.threads, seed=self.seed,
+                                     val_every=self.val_every)
+        last = train_detector(config, self.data, self.out, self.val,
+                              command=" ".join(["inkl-grasp", *sys.argv[1:]]))
+        print(f"detector checkpoint: {last}")

@@ -1,0 +1,264 @@
+"""The instance detector: RGB-D in, `Detection`s (mask, category, score) out.
+
+    detector = InstanceDetector.from_checkpoint(None)     # the shipped one
+    detections = detector.detect(rgb, depth)               # list[Detection]
+
+The network (`perception.detector_net`) sees the frame at half resolution
+and predicts, at a quarter, a class per pixel, a heatmap of object centres
+and, per pixel, the offset to its object's centre. Grouping, as in
+Panoptic-DeepLab: the heatmap's local maxima are the objects; every object
+pixel joins the centre its offset points nearest to; an object's category is
+the class its pixels vote for (summed probabilities) and its score the
+centre's height times the mean probability of that class over its mask.
+Class maps and offsets are sampled at full resolution before grouping, so
+masks come out at the camera's resolution.
+
+Masks for pose estimation (`masks_for_pose`): INKL-Pose reads every depth
+pixel of a mask as the object's, and a mask that spills 2 px past the
+object's outline adds table and background points that wreck the pose
+(measured on 60 test frames, renderer masks dilated by 2 px: 10 deg 5 cm
+from 90.7 to 26.8 %). Before estimation a detection loses the pixels on or
+below the frame's table plane and is eroded by up to ``erode_px`` (keeping
+at least half of it); the raw masks are what mask AP scores.
+
+Checkpoints: ``model.safetensors`` + ``config.json`` (the network's width,
+the training record), loaded without executing code from a file.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+from torch.nn import functional as F
+
+from perception.checkpoint import BadCheckpoint
+from perception.detector_net import N_CLASSES, DetectorNet, downsample, network_input
+from perception.frames import BadFrame
+from perception.types import Detection
+from scenes.files import atomic_write, atomic_write_text
+from scenes.instance import CATEGORIES
+
+SHIPPED_DETECTOR = Path(__file__).parent / "checkpoints" / "detector"
+DETECTOR_FORMAT = "inkl-grasp-detector-1"
+WEIGHTS, CONFIG = "model.safetensors", "config.json"
+OUTPUT_STRIDE = 4
+"""Full-resolution pixels per output pixel (half-resolution input, half-resolution heads)."""
+
+
+@dataclass(frozen=True)
+class GroupingConfig:
+    """How network outputs become instances."""
+
+    center_threshold: float = 0.1
+    """Heatmap peaks below this are not objects."""
+    nms_kernel: int = 7
+    """Side (output pixels) of the window a peak must be the maximum of."""
+    max_instances: int = 32
+    """At most this many peaks (highest first)."""
+    min_pixels: int = 32
+    """Instances with fewer full-resolution pixels are dropped."""
+    min_score: float = 0.0
+    """Detections scoring below this are dropped (0 keeps all: AP needs the low ones)."""
+
+
+class InstanceDetector:
+    """A trained `DetectorNet` and its grouping; ``name`` labels reports."""
+
+    def __init__(self, net: DetectorNet, grouping: GroupingConfig = GroupingConfig(),
+                 checkpoint: Path | None = None, threads: int | None = None):
+        self.net = net.eval()
+        self.grouping = grouping
+        self.checkpoint = checkpoint
+        self.name = "detector"
+        if threads is not None:
+            torch.set_num_threads(threads)
+
+    @classmethod
+    def from_checkpoint(cls, folder: str | Path | None = None,
+                        grouping: GroupingConfig = GroupingConfig()) -> InstanceDetector:
+        folder = Path(folder) if folder is not None else SHIPPED_DETECTOR
+        net, _ = load_detector_checkpoint(folder)
+        return cls(net, grouping, folder)
+
+    @torch.no_grad()
+    def outputs(self, rgb: np.ndarray, depth: np.ndarray) -> dict[str, torch.Tensor]:
+        """The network's raw outputs for one full-resolution frame (batch of 1)."""
+        small_rgb, small_depth = downsample(rgb, np.nan_to_num(depth, nan=0.0, posinf=0.0))
+        x = network_input(torch.from_numpy(small_rgb)[None], torch.from_numpy(small_depth)[None])
+        return self.net(x)
+
+    def detect(self, rgb: np.ndarray, depth: np.ndarray) -> list[Detection]:
+        """Detections in one frame, highest score first.
+
+        Args:
+            rgb: (H, W, 3) uint8, H and W even (640 x 480: the camera's).
+            depth: (H, W) float32 metres, 0 = no return.
+        """
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.shape[:2] != depth.shape:
+            raise BadFrame(f"the detector takes rgb (H, W, 3) and depth (H, W), got"
+                           f" {rgb.shape} and {depth.shape}")
+        if rgb.shape[0] % OUTPUT_STRIDE or rgb.shape[1] % OUTPUT_STRIDE:
+            raise BadFrame(f"the detector takes frames whose sides are multiples of"
+                           f" {OUTPUT_STRIDE}, got {rgb.shape[1]}x{rgb.shape[0]}; crop or pad")
+        return group_instances(self.outputs(rgb, depth), rgb.shape[:2], self.grouping)
+
+
+@torch.no_grad()
+def group_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
+                    config: GroupingConfig = GroupingConfig(),
+                    stride: int = OUTPUT_STRIDE) -> list[Detection]:
+    """Detections of one frame from the network's outputs (Panoptic-DeepLab grouping).
+
+    Args:
+        outputs: ``semantic`` (1, 7, h, w), ``center`` (1, 1, h, w), ``offset``
+            (1, 2, h, w) output pixels.
+        size: (H, W) of the masks to return; output pixel (i, j) is pixel
+            (stride i, stride j) of them.
+    """
+    heat = outputs["center"][0, 0].float()
+    peaks = (heat == F.max_pool2d(heat[None, None], config.nms_kernel, 1,
+                                  config.nms_kernel // 2)[0, 0]) & (heat > config.center_threshold)
+    py, px = torch.nonzero(peaks, as_tuple=True)
+    if len(py) == 0:
+        return []
+    heights = heat[py, px]
+    order = torch.argsort(heights, descending=True)
+    py, px, heights = py[order].float(), px[order].float(), heights[order]
+    # Equal neighbours both survive the max-pool (a centre halfway between two pixels):
+    # keep the first of any peaks closer than the window's half-side.
+    keep: list[int] = []
+    radius = config.nms_kernel // 2
+    for k in range(len(py)):
+        if all(max(abs(py[k] - py[j]), abs(px[k] - px[j])) > radius for j in keep):
+            keep.append(k)
+            if len(keep) == config.max_instances:
+                break
+    py, px, heights = py[keep], px[keep], heights[keep]
+    H, W = size
+    h, w = heat.shape
+    # Sample at the full-resolution pixels' own positions on the output grid (pixel Y
+    # sits at Y / stride), not at interpolate's half-pixel-shifted ones.
+    ys = torch.arange(H, dtype=torch.float32) / stride
+    xs = torch.arange(W, dtype=torch.float32) / stride
+    gy, gx = torch.meshgrid(ys, xs, indexing="ij")
+    grid = torch.stack([(gx + 0.5) / w * 2 - 1, (gy + 0.5) / h * 2 - 1], dim=-1)[None]
+    probs = F.grid_sample(torch.softmax(outputs["semantic"].float(), 1), grid,
+                          mode="bilinear", padding_mode="border", align_corners=False)[0]
+    offset = F.grid_sample(outputs["offset"].float(), grid, mode="bilinear",
+                           padding_mode="border", align_corners=False)[0]
+    foreground = probs.argmax(0) != 0
+    fy, fx = torch.nonzero(foreground, as_tuple=True)
+    if len(fy) == 0:
+        return []
+    cy = ys[fy] + offset[0, fy, fx]
+    cx = xs[fx] + offset[1, fy, fx]
+    nearest = ((cy[:, None] - py[None]) ** 2 + (cx[:, None] - px[None]) ** 2).argmin(1)
+    # Per instance at once: pixel counts, summed class probabilities (votes), a label image.
+    counts = torch.bincount(nearest, minlength=len(py))
+    votes = torch.zeros((len(py), N_CLASSES - 1)).index_add_(0, nearest, probs[1:, fy, fx].T)
+    labels = np.full((H, W), -1, np.int64)
+    labels[fy.numpy(), fx.numpy()] = nearest.numpy()
+    detections = []
+    for k in range(len(py)):
+        n = int(counts[k])
+        if n < config.min_pixels:
+            continue
+        category = int(votes[k].argmax())
+        score = float(heights[k]) * float(votes[k, category]) / n
+        if score < config.min_score:
+            continue
+        detections.append(Detection(labels == k, CATEGORIES[category], score))
+    detections.sort(key=lambda d: -d.score)
+    return detections
+
+
+@dataclass(frozen=True)
+class PoseMaskConfig:
+    """How detector masks are trimmed before pose estimation (`masks_for_pose`)."""
+
+    erode_px: int = 4
+    """Erode each mask by up to this many pixels (chosen on val frames: 2, 3, 4 px read
+    10 deg 5 cm 80.2, 81.5, 83.7 %)..."""
+    min_kept: float = 0.5
+    """... but never below this share of its pixels (small objects keep more)."""
+    table_clearance_m: float = 0.005
+    """Pixels less than this high above the table plane are the table's, not the object's."""
+
+
+def masks_for_pose(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
+                   config: PoseMaskConfig = PoseMaskConfig()) -> list[Detection]:
+    """The detections with masks trimmed for pose estimation, one for one.
+
+    Args:
+        detections: from `InstanceDetector.detect`; depth (H, W) metres; K (3, 3).
+    """
+    from scipy import ndimage
+
+    from perception.preprocess import pixels_to_points
+    from perception.table import NoTablePlane, frame_table_plane
+
+    try:
+        plane = frame_table_plane(depth, K, [d.mask for d in detections],
+                                  np.random.default_rng(0))
+    except NoTablePlane:
+        plane = None
+    out = []
+    for det in detections:
+        mask = det.mask.copy()
+        if plane is not None:
+            v, u = np.nonzero(mask & (depth > 0) & np.isfinite(depth))
+            low = plane.height(pixels_to_points(u, v, depth[v, u], K)) < config.table_clearance_m
+            mask[v[low], u[low]] = False
+        floor = config.min_kept * mask.sum()
+        for _ in range(config.erode_px):
+            eroded = ndimage.binary_erosion(mask)
+            if eroded.sum() < floor:
+                break
+            mask = eroded
+        out.append(Detection(mask, det.category, det.score))
+    return out
+
+
+def save_detector_checkpoint(folder: str | Path, net: DetectorNet, width: float,
+                             info: dict | None = None) -> Path:
+    """``model.safetensors`` and ``config.json`` into ``folder``, each written atomically."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}
+    atomic_write(folder / WEIGHTS, lambda p: save_file(state, str(p)))
+    meta = {"format": DETECTOR_FORMAT, "width": width,
+            "input": "half-resolution RGB-D (perception.detector_net.downsample)",
+            "grouping_default": asdict(GroupingConfig()), "info": info or {}}
+    atomic_write_text(folder / CONFIG, json.dumps(meta, indent=1))
+    return folder
+
+
+def load_detector_checkpoint(folder: str | Path) -> tuple[DetectorNet, dict]:
+    """The network (eval mode) and the config JSON of a detector checkpoint folder."""
+    folder = Path(folder)
+    for name in (WEIGHTS, CONFIG):
+        if not (folder / name).is_file():
+            raise BadCheckpoint(f"detector checkpoint {folder} has no {name}; train one with"
+                                " `inkl-grasp train-detector` or pass the folder that holds it")
+    try:
+        meta = json.loads((folder / CONFIG).read_text())
+    except json.JSONDecodeError as err:
+        raise BadCheckpoint(f"{folder / CONFIG} is not valid JSON ({err})") from err
+    if not isinstance(meta, dict) or meta.get("format") != DETECTOR_FORMAT:
+        raise BadCheckpoint(f"{folder / CONFIG} is not an inkl-grasp detector checkpoint")
+    net = DetectorNet(float(meta.get("width", 1.0)))
+    try:
+        state = load_file(str(folder / WEIGHTS))
+        net.load_state_dict(state)
+    except (SafetensorError, OSError) as err:
+        raise BadCheckpoint(f"{folder / WEIGHTS} is corrupted or cut off ({err})") from err
+    except RuntimeError as err:  # missing, unexpected or mis-shaped tensors
+        raise BadCheckpoint(f"weights in {folder} do not match its config.json"
+                            f" ({str(err).splitlines()[0]})") from err
+    return net.eval(), meta

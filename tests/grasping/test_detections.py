@@ -1,0 +1,61 @@
+import numpy as np
+
+from grasping.detections import assign_detections, on_pick_area
+from perception.types import Detection
+
+H, W = 60, 80
+K = np.array([[100.0, 0, (W - 1) / 2], [0, 100.0, (H - 1) / 2], [0, 0, 1]])
+# Looking straight down from 1 m above the middle of the pick area: camera z = -world z.
+T_WORLD_CAM = np.eye(4)
+T_WORLD_CAM[:3, :3] = np.diag([1.0, -1.0, -1.0])
+T_WORLD_CAM[:3, 3] = [0.53, 0.0, 1.0]
+
+
+def _box(y0, y1, x0, x1):
+    m = np.zeros((H, W), bool)
+    m[y0:y1, x0:x1] = True
+    return m
+
+
+def _frame():
+    depth = np.full((H, W), 1.0, np.float32)     # the table top, z = 0
+    instances = np.full((H, W), -1)
+    depth[10:20, 10:20], instances[10:20, 10:20] = 0.9, 0   # object 0, 10 cm tall
+    depth[30:40, 40:50], instances[30:40, 40:50] = 0.92, 1  # object 1
+    depth[45:55, 60:70] = 1.6                               # a hole to the floor, 60 cm down
+    return depth, instances
+
+
+def test_detections_are_labelled_with_the_object_they_cover():
+    depth, instances = _frame()
+    dets = [Detection(_box(30, 40, 40, 50), "can", 0.7), Detection(_box(10, 20, 10, 21), "mug")]
+    kept, rejected = assign_detections(dets, depth, K, T_WORLD_CAM, instances, {0, 1})
+    assert set(kept) == {0, 1} and kept[1].category == "can" and rejected == []
+
+
+def test_the_floor_the_arm_a_second_find_and_a_parked_object_are_set_aside():
+    depth, instances = _frame()
+    arm = _box(0, 5, 0, 5)
+    depth[arm] = 0.3                                  # 70 cm above the table: the arm
+    empty = _box(22, 28, 60, 70)
+    empty_depth = depth.copy()
+    empty_depth[empty] = 0
+    dets = [Detection(_box(45, 55, 60, 70), "bowl", 0.9),  # the floor
+            Detection(arm, "camera", 0.8),
+            Detection(_box(10, 20, 10, 20), "mug", 0.7),
+            Detection(_box(11, 19, 11, 19), "mug", 0.6),   # the same mug again
+            Detection(_box(30, 40, 40, 50), "can", 0.5),   # object 1, parked: no candidate
+            Detection(empty, "can", 0.4),
+            Detection(_box(22, 28, 30, 38), "bottle", 0.35),  # bare table: no object
+            Detection(_box(10, 20, 10, 20), "mug", 0.1)]     # too unlikely to act on
+    kept, rejected = assign_detections(dets, empty_depth, K, T_WORLD_CAM, instances, {0})
+    assert list(kept) == [0] and kept[0].score == 0.7
+    assert [r.reason for r in rejected] == ["off_table", "off_table", "duplicate",
+                                            "unmatched", "no_depth", "unmatched", "low_score"]
+
+
+def test_on_pick_area_bounds():
+    assert on_pick_area(np.array([[0.5, 0.0, 0.05]]))
+    assert not on_pick_area(np.array([[0.0, 0.0, 0.05]]))   # at the robot's base
+    assert not on_pick_area(np.array([[0.5, 0.0, -0.3]]))   # below the table top
+    assert not on_pick_area(np.array([[0.5, 0.0, 0.6]]))    # up where the arm is

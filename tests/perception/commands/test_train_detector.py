@@ -1,0 +1,33 @@
+import json
+
+from grasping.cli import main
+
+
+def test_train_detector_writes_a_loadable_checkpoint(detector_frames, tmp_path):
+    run = tmp_path / "run"
+    assert main(["train-detector", "--data", str(detector_frames), "--out", str(run),
+                 "--steps", "3", "--batch-size", "2", "--width", "0.25"]) == 0
+    meta = json.loads((run / "last" / "config.json").read_text())
+    assert meta["info"]["step"] == 3 and meta["info"]["command"].startswith("inkl-grasp")
+
+
+def test_bad_input_is_one_line_and_exit_2(detector_frames, tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    cases = [(["--data", str(empty)], "holds no detector frames"),
+             (["--data", str(detector_frames), "--steps", "0"], "--steps must be at least 1"),
+             (["--data", str(detector_frames), "--lr", "0"], "must be positive")]
+    for args, message in cases:
+        capsys.readouterr()
+        assert main(["train-detector", "--out", str(tmp_path / "run"), *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "run").exists()  # nothing written by a run that never started
+
+
+def test_gen_data_writes_detector_frames(tmp_path):
+    out = tmp_path / "frames"
+    assert main(["gen-data", "--target", "detector", "--split", "val", "--frames", "2",
+                 "--views-per-scene", "2", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["frames_00000.npz", "meta.json"]
+    assert json.loads((out / "meta.json").read_text())["format"] == "detector-frames-1"

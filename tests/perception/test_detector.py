@@ -1,0 +1,120 @@
+import numpy as np
+import pytest
+import torch
+
+from perception.checkpoint import BadCheckpoint
+from perception.detector import (
+    GroupingConfig,
+    InstanceDetector,
+    group_instances,
+    load_detector_checkpoint,
+    save_detector_checkpoint,
+)
+from perception.detector_net import DetectorNet, downsample, network_input
+from perception.detector_targets import frame_targets
+from perception.frames import BadFrame
+
+
+def _scene(h=120, w=160):
+    inst = np.zeros((h, w), np.uint8)
+    sem = np.zeros((h, w), np.uint8)
+    inst[20:60, 20:56], sem[20:60, 20:56] = 1, 4
+    inst[30:90, 60:70], sem[30:90, 60:70] = 2, 1    # a thin bottle touching nothing
+    inst[30:90, 70:110], sem[30:90, 70:110] = 3, 1  # a second bottle right beside it
+    return inst, sem
+
+
+def _perfect_outputs(inst, sem):
+    t = frame_targets(inst, sem)
+    logits = torch.nn.functional.one_hot(torch.from_numpy(t["semantic"]), 7).permute(2, 0, 1)
+    return {"semantic": 10.0 * logits[None].float(),
+            "center": torch.from_numpy(t["center"])[None, None],
+            "offset": torch.from_numpy(t["offset"])[None]}
+
+
+def test_grouping_perfect_outputs_recovers_every_instance_and_category():
+    inst, sem = _scene()
+    dets = group_instances(_perfect_outputs(inst, sem), inst.shape, stride=2)
+    assert len(dets) == 3
+    for oid, category in ((1, "can"), (2, "bottle"), (3, "bottle")):
+        truth = inst == oid
+        best = max(dets, key=lambda d: (d.mask & truth).sum())
+        iou = (best.mask & truth).sum() / (best.mask | truth).sum()
+        # at most the one column between two output pixels at each edge goes astray
+        assert iou > 0.85, (oid, iou)
+        assert best.category == category
+        assert 0 < best.score <= 1
+
+
+def test_grouping_finds_nothing_in_an_empty_frame():
+    inst = np.zeros((120, 160), np.uint8)
+    assert group_instances(_perfect_outputs(inst, inst), inst.shape, stride=2) == []
+
+
+def test_min_score_and_min_pixels_drop_detections():
+    inst, sem = _scene()
+    out = _perfect_outputs(inst, sem)
+    assert group_instances(out, inst.shape, GroupingConfig(min_score=1.01), stride=2) == []
+    assert group_instances(out, inst.shape, GroupingConfig(min_pixels=10**6), stride=2) == []
+
+
+def test_downsample_halves_each_side_and_keeps_depth_samples():
+    rgb = np.arange(4 * 6 * 3, dtype=np.uint8).reshape(4, 6, 3)
+    depth = np.arange(24, dtype=np.float32).reshape(4, 6)
+    small_rgb, small_depth = downsample(rgb, depth)
+    assert small_rgb.shape == (2, 3, 3) and small_depth.shape == (2, 3)
+    np.testing.assert_array_equal(small_depth, depth[::2, ::2])
+    assert small_rgb[0, 0, 0] == round(rgb[:2, :2, 0].mean())
+    with pytest.raises(ValueError, match="even"):
+        downsample(rgb[:3], depth[:3])
+
+
+def test_network_input_centres_depth_and_marks_missing_returns():
+    depth = torch.full((1, 4, 4), 0.8)
+    depth[0, 0, 0] = 0.0
+    depth[0, 1, 1] = float("nan")
+    x = network_input(torch.zeros((1, 4, 4, 3), dtype=torch.uint8), depth)
+    assert x.shape == (1, 5, 4, 4)
+    assert x[0, 4, 0, 0] == 0 and x[0, 4, 1, 1] == 0 and x[0, 4, 2, 2] == 1
+    assert torch.all(x[0, 3] == 0)  # every return equals the median
+    assert torch.all(x[0, :3] == -0.5)
+
+
+def test_the_network_gives_heads_at_half_its_input_and_names_bad_shapes():
+    net = DetectorNet(width=0.25).eval()
+    with torch.no_grad():
+        out = net(torch.zeros((2, 5, 48, 64)))
+    assert out["semantic"].shape == (2, 7, 24, 32)
+    assert out["center"].shape == (2, 1, 24, 32) and out["offset"].shape == (2, 2, 24, 32)
+    assert float(out["center"].max()) < 0.1  # the CenterNet prior: few peaks at the start
+    with pytest.raises(ValueError, match=r"\(B, 5, h, w\)"):
+        net(torch.zeros((2, 3, 48, 64)))
+
+
+def test_a_checkpoint_round_trips_and_a_broken_one_is_named(tmp_path):
+    net = DetectorNet(width=0.25)
+    save_detector_checkpoint(tmp_path / "ckpt", net, 0.25, {"step": 3})
+    loaded, meta = load_detector_checkpoint(tmp_path / "ckpt")
+    assert meta["info"]["step"] == 3
+    for a, b in zip(net.state_dict().values(), loaded.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    (tmp_path / "ckpt" / "model.safetensors").write_bytes(b"not a tensor file")
+    with pytest.raises(BadCheckpoint, match="corrupted"):
+        load_detector_checkpoint(tmp_path / "ckpt")
+    with pytest.raises(BadCheckpoint, match="no model.safetensors"):
+        load_detector_checkpoint(tmp_path / "missing")
+
+
+def test_detect_names_frames_it_cannot_take():
+    detector = InstanceDetector(DetectorNet(width=0.25))
+    with pytest.raises(BadFrame, match="multiples of 4"):
+        detector.detect(np.zeros((30, 40, 3), np.uint8), np.ones((30, 40), np.float32))
+    with pytest.raises(BadFrame, match="rgb"):
+        detector.detect(np.zeros((32, 40), np.uint8), np.ones((32, 40), np.float32))
+    dets = detector.detect(np.zeros((48, 64, 3), np.uint8), np.ones((48, 64), np.float32))
+    assert isinstance(dets, list)
+
+
+def test_the_shipped_detector_loads():
+    detector = InstanceDetector.from_checkpoint(None)
+    assert detector.checkpoint.name == "detector"

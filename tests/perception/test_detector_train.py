@@ -1,0 +1,40 @@
+import csv
+from dataclasses import replace
+
+import pytest
+
+from perception.detector import load_detector_checkpoint
+from perception.detector_train import DetectorTrainConfig, train_detector
+
+
+def _losses(run):
+    return [float(r["total"]) for r in csv.DictReader((run / "log.csv").open())]
+
+
+def test_a_short_run_learns_the_frames_and_validates(detector_frames, tmp_path):
+    config = DetectorTrainConfig(steps=100, batch_size=2, crop=(96, 128), width=0.25,
+                                 val_every=100, val_frames=2)
+    last = train_detector(config, detector_frames, tmp_path / "run", val=detector_frames,
+                          progress=False)
+    losses = _losses(tmp_path / "run")
+    assert len(losses) == 4 and losses[-1] < 0.9 * losses[0], losses  # means of 25 steps
+    _, meta = load_detector_checkpoint(last)
+    assert meta["info"]["step"] == 100 and meta["width"] == 0.25
+    rows = list(csv.DictReader((tmp_path / "run" / "val.csv").open()))
+    assert rows[-1]["step"] == "100" and 0 <= float(rows[-1]["ap50"]) <= 100
+
+
+def test_a_run_resumes_where_it_stopped_and_keeps_its_schedule(detector_frames, tmp_path):
+    import torch
+
+    from scenes.errors import UserError
+
+    run = tmp_path / "run"
+    config = DetectorTrainConfig(steps=50, batch_size=2, crop=(96, 128), width=0.25)
+    train_detector(replace(config, stop_after=25), detector_frames, run, progress=False)
+    assert torch.load(run / "train_state.pt", weights_only=True)["step"] == 25
+    train_detector(config, detector_frames, run, progress=False)
+    steps = [int(r["step"]) for r in csv.DictReader((run / "log.csv").open())]
+    assert steps == [25, 50]
+    with pytest.raises(UserError, match="--steps 50"):
+        train_detector(replace(config, steps=80), detector_frames, run, progress=False)
