@@ -16,7 +16,8 @@ from sim.world import World, WorldConfig
 
 SEEDS = (0, 3)
 ORACLE_FLOOR = 10  # of 12 single-object episodes
-# Of 12 with the shipped estimator (step 20,000 + table refinement); measured 12/12.
+# Of 12 with the shipped estimator (+ table refinement) on the shipped detector's masks;
+# measured 12/12.
 LEARNED_FLOOR = 10  # two below: estimates differ a little across CPUs, and physics with them
 
 
@@ -43,7 +44,8 @@ def _check_floor(name: str, estimator_for, floor: int, detector=None) -> None:
 
 
 CLUTTER_SEEDS = (0, 1)
-CLUTTER_FLOOR = 6  # objects removed of 8 (two packed rounds of 4), shipped estimator
+CLUTTER_FLOOR = 6  # removed of 8 (two packed rounds of 4), shipped estimator and detector;
+# measured 8/8
 
 
 @pytest.mark.slow
