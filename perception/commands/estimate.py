@@ -55,7 +55,7 @@ class Estimate:
                              self.precision)
         start = time.perf_counter()
         if masks == "renderer":
-            objects = [dict(o, detector_score=None) for o in frame.objects]
+            objects = frame.objects
             detections = frame.detections()
         else:
             from perception.detector import masks_for_pose
@@ -107,7 +107,7 @@ def _detected_objects(frame, checkpoint) -> tuple[list[dict], list]:
             best = int(np.argmax(counts))
             if ids[best] >= 0 and counts[best] >= det.mask.sum() / 2:
                 match = {**by_id[int(ids[best])], "detection": k}
-        objects.append({**match, "detector_score": det.score})
+        objects.append(match)
     return objects, detections
 
 
