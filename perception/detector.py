@@ -71,13 +71,11 @@ class InstanceDetector:
     """A trained `DetectorNet` and its grouping; ``name`` labels reports."""
 
     def __init__(self, net: DetectorNet, grouping: GroupingConfig = GroupingConfig(),
-                 checkpoint: Path | None = None, threads: int | None = None):
+                 checkpoint: Path | None = None):
         self.net = net.eval()
         self.grouping = grouping
         self.checkpoint = checkpoint
         self.name = "detector"
-        if threads is not None:
-            torch.set_num_threads(threads)
 
     @classmethod
     def from_checkpoint(cls, folder: str | Path | None = None,
@@ -97,7 +95,7 @@ class InstanceDetector:
         """Detections in one frame, highest score first.
 
         Args:
-            rgb: (H, W, 3) uint8, H and W even (640 x 480: the camera's).
+            rgb: (H, W, 3) uint8, H and W multiples of 4 (640 x 480: the camera's).
             depth: (H, W) float32 metres, 0 = no return.
         """
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.shape[:2] != depth.shape:
