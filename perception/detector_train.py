@@ -97,7 +97,9 @@ def detector_losses(outputs: dict[str, torch.Tensor], targets: dict[str, torch.T
 def _targets(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
     rows = [frame_targets(i, s) for i, s in zip(arrays["instances"], arrays["semantic"],
                                                  strict=True)]
-    return {"semantic": torch.from_numpy(np.stack([r["semantic"] for r in rows])),
+    # uint8 classes and float16 maps in memory (3,200 frames: 60 MB, not 490, for the
+    # classes); a batch widens its own rows.
+    return {"semantic": torch.from_numpy(np.stack([r["semantic"] for r in rows]).astype(np.uint8)),
             "center": torch.from_numpy(np.stack([r["center"] for r in rows])).half(),
             "offset": torch.from_numpy(np.stack([r["offset"] for r in rows])).half()}
 
@@ -191,7 +193,7 @@ def train_detector(config: DetectorTrainConfig, data: str | Path, out: str | Pat
             index = torch.randint(0, len(rgb), (config.batch_size,), generator=generator)
             b_rgb, b_depth, b_t = augment_batch(
                 rgb[index], depth[index].float(),
-                {k: v[index].float() if v.dtype == torch.float16 else v[index]
+                {k: v[index].long() if k == "semantic" else v[index].float()
                  for k, v in targets.items()}, config.crop, generator)
             with autocast(torch.device("cpu"), config.precision):
                 outputs = net(network_input(b_rgb, b_depth))
