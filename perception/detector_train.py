@@ -8,7 +8,9 @@ frame), mean squared error of the centre heatmap times ``center_weight``,
 and L1 of the offsets on object pixels times ``offset_weight``. AdamW with
 a one-cycle learning rate; fp32 (see ``precision``). Every ``checkpoint_minutes`` the run
 writes ``RUN/last/`` and ``RUN/train_state.pt``; an interrupted run resumes
-from there. Validation reports mask AP50/AP75 on the val frames.
+from there. A new run may start from another run's weights (``init``: fine-tuning
+on more frames with a schedule of its own). Validation reports mask AP50/AP75 on
+the val frames.
 """
 
 from __future__ import annotations
@@ -134,8 +136,11 @@ def validate_detector(net: DetectorNet, arrays: dict[str, np.ndarray], frames: i
 
 def train_detector(config: DetectorTrainConfig, data: str | Path, out: str | Path,
                    val: str | Path | None = None, progress: bool = True,
-                   command: str = "") -> Path:
-    """Trains (or resumes) a detector run in ``out``; returns its last checkpoint folder."""
+                   command: str = "", init: str | Path | None = None) -> Path:
+    """Trains (or resumes) a detector run in ``out``; returns its last checkpoint folder.
+
+    ``init``: a detector checkpoint folder whose weights a new run starts from (its
+    optimizer state and schedule are not taken); a run that resumes ignores it."""
     torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     out = Path(out)
@@ -149,6 +154,12 @@ def train_detector(config: DetectorTrainConfig, data: str | Path, out: str | Pat
     if state_path.exists():
         net, _ = load_detector_checkpoint(out / "last")
         state = torch.load(state_path, map_location="cpu", weights_only=True)
+    elif init is not None:
+        net, meta = load_detector_checkpoint(init)
+        if float(meta.get("width", 1.0)) != config.width:
+            raise UserError(f"{init} holds a detector of width {meta.get('width')}; start from"
+                            f" it with --width {meta.get('width')}")
+        state = None
     else:
         net, state = DetectorNet(config.width), None
     net.train()
@@ -167,6 +178,9 @@ def train_detector(config: DetectorTrainConfig, data: str | Path, out: str | Pat
         scheduler.load_state_dict(state["scheduler"])
         step, elapsed = state["step"], state["elapsed_s"]
         generator.set_state(state["torch_rng"])
+    # The weights a run started from stay on record through its resumptions.
+    started_from = state.get("init") if state is not None else (
+        str(init) if init is not None else None)
     log_path, val_path = out / "log.csv", out / "val.csv"
     if not log_path.exists():
         log_path.write_text("step,hours,lr,semantic,center,offset,total\n")
@@ -174,11 +188,12 @@ def train_detector(config: DetectorTrainConfig, data: str | Path, out: str | Pat
     def save(reason: str) -> None:
         info = {"command": command, "step": step, "hours": elapsed / 3600,
                 "frames_available": int(len(rgb)), "train_config": asdict(config),
+                "init": started_from,
                 "saved_because": reason}
         save_detector_checkpoint(out / "last", net, config.width, info)
         blob = {"optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
                 "step": step, "elapsed_s": elapsed, "torch_rng": generator.get_state(),
-                "total_steps": config.steps}
+                "total_steps": config.steps, "init": started_from}
         atomic_write(state_path, lambda p: torch.save(blob, p))
 
     handlers = {sig: signal.signal(sig, _raise_interrupt)

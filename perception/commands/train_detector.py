@@ -34,6 +34,8 @@ class TrainDetector:
     """Seeds sampling, augmentation and initialisation."""
     val_every: int = 500
     """Steps between validations on --val."""
+    init: Path | None = None
+    """Detector checkpoint folder a new run starts from (fine-tuning, a schedule of its own)."""
 
     def run(self) -> None:
         from perception.detector_data import load_detector_shard
@@ -53,10 +55,14 @@ class TrainDetector:
                     raise UserError(f"{folder} holds no detector frames; write them with"
                                     " `inkl-grasp gen-data --target detector --out`")
                 load_detector_shard(shards[0])
+        if self.init is not None:
+            from perception.detector import load_detector_checkpoint
+
+            load_detector_checkpoint(self.init)
         ensure_writable_dir(self.out)
         config = DetectorTrainConfig(steps=self.steps, batch_size=self.batch_size, lr=self.lr,
                                      width=self.width, threads=self.threads, seed=self.seed,
                                      val_every=self.val_every)
         last = train_detector(config, self.data, self.out, self.val,
-                              command=" ".join(["inkl-grasp", *sys.argv[1:]]))
+                              command=" ".join(["inkl-grasp", *sys.argv[1:]]), init=self.init)
         print(f"detector checkpoint: {last}")

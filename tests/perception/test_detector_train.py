@@ -38,3 +38,20 @@ def test_a_run_resumes_where_it_stopped_and_keeps_its_schedule(detector_frames, 
     assert steps == [25, 50]
     with pytest.raises(UserError, match="--steps 50"):
         train_detector(replace(config, steps=80), detector_frames, run, progress=False)
+
+
+def test_a_new_run_can_start_from_another_runs_weights(detector_frames, tmp_path):
+    from scenes.errors import UserError
+
+    config = DetectorTrainConfig(steps=50, batch_size=2, crop=(96, 128), width=0.25)
+    first = train_detector(config, detector_frames, tmp_path / "first", progress=False)
+    tuned = train_detector(replace(config, steps=25), detector_frames, tmp_path / "tuned",
+                           progress=False, init=first)
+    # The fine-tuned run's first 25 steps start where the first run ended, far below a
+    # fresh start's loss.
+    assert _losses(tmp_path / "tuned")[0] < 0.9 * _losses(tmp_path / "first")[0]
+    _, meta = load_detector_checkpoint(tuned)
+    assert meta["info"]["init"] == str(first) and meta["info"]["step"] == 25
+    with pytest.raises(UserError, match="--width 0.25"):
+        train_detector(replace(config, width=0.5), detector_frames, tmp_path / "wide",
+                       progress=False, init=first)
