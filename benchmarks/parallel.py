@@ -2,7 +2,7 @@
 1 and 2 local workers, and that the outputs are the same.
 
     python -m benchmarks.parallel                 # 128 frames, 36 grasp scenes
-    python -m benchmarks.parallel --frames 256 --scenes 72
+    python -m benchmarks.parallel --frames 768 --scenes 96   # start-up washes out (README)
 
 Both runs of each job go through Ray (``--workers 1`` and ``--workers 2``), so Ray's own
 start-up (printed) counts in both; the serial in-process run is timed beside them. Shards
