@@ -36,7 +36,7 @@ from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
 from grasping.detections import assign_detections
 from grasping.planner import Grasp, ObjectBelief, PlannerConfig, pick_order, plan
 from grasping.success import HoldMonitor, SuccessConfig, com_height
-from perception.detector import masks_for_pose
+from perception.detector import trim_masks
 from perception.types import Detection
 from sim.render import Frame, FrameRenderer
 from sim.robot import MAX_FINGER_OPENING_M
@@ -122,11 +122,14 @@ def renderer_detections(frame: Frame, ids: list[int], categories: dict[int, str]
     return {i: Detection(frame.mask(i), categories[i]) for i in ids}
 
 
-def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection]
+def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
+                      seen_masks: dict[int, np.ndarray] | None = None
                       ) -> tuple[dict[int, ObjectBelief], dict[int, dict], dict]:
     """Beliefs from a pose estimator (camera frame -> world), the estimates as JSON, and the
-    `PoseEstimate`s themselves, by object id; each belief's observed points come from its
+    `PoseEstimate`s themselves, by object id; each belief's observed points come from
+    ``seen_masks[id]`` where given (an outline not trimmed for the estimator), else from its
     detection's mask."""
+    seen_masks = seen_masks or {}
     ids = list(detections)
     estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, list(detections.values()))
     beliefs, raw = {}, {}
@@ -137,7 +140,7 @@ def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection]
         T_cam_obj = np.eye(4)
         T_cam_obj[:3, :3], T_cam_obj[:3, 3] = e.R, e.t
         beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
-                                  _object_points(frame, i, detections[i].mask))
+                                  _object_points(frame, i, seen_masks.get(i, detections[i].mask)))
     return beliefs, raw, dict(zip(ids, estimates, strict=True))
 
 
@@ -199,6 +202,7 @@ class Episode:
             self.last_perception = {"masks": "ground truth (oracle)"}
         else:
             categories = {o.id: o.category for o in self.world.objects}
+            seen: dict[int, np.ndarray] = {}
             if self.detector is None:
                 dets = renderer_detections(frame, ids, categories)
                 self.last_perception = {"masks": "renderer"}
@@ -208,12 +212,15 @@ class Episode:
                 kept, rejected = assign_detections(found, frame.depth, frame.K,
                                                    frame.T_world_cam, frame.instances,
                                                    candidates)
-                trimmed = masks_for_pose(list(kept.values()), frame.depth, frame.K)
-                dets = dict(zip(kept, trimmed, strict=True))
+                off_table, for_pose = trim_masks(list(kept.values()), frame.depth, frame.K)
+                dets = dict(zip(kept, for_pose, strict=True))
+                # Neighbours are kept clear of by their whole outline, not the eroded one.
+                seen = {i: d.mask for i, d in zip(kept, off_table, strict=True)}
                 self.last_perception = {"masks": "detector", "detections": len(found),
                                         "rejected": [r.to_json() for r in rejected]}
             self.last_detections = dets
-            beliefs, raw, self.last_estimates = estimated_beliefs(self.estimator, frame, dets)
+            beliefs, raw, self.last_estimates = estimated_beliefs(self.estimator, frame, dets,
+                                                                  seen)
             for i, e in raw.items():
                 if e["category"] != categories[i]:
                     e["category_mismatch"] = categories[i]  # what the object really is

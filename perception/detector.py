@@ -191,7 +191,19 @@ class PoseMaskConfig:
 
 def masks_for_pose(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
                    config: PoseMaskConfig = PoseMaskConfig()) -> list[Detection]:
-    """The detections with masks trimmed for pose estimation, one for one.
+    """The detections with masks trimmed for pose estimation, one for one (the second half
+    of `trim_masks`)."""
+    return trim_masks(detections, depth, K, config)[1]
+
+
+def trim_masks(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
+               config: PoseMaskConfig = PoseMaskConfig()
+               ) -> tuple[list[Detection], list[Detection]]:
+    """Each detection without the table's pixels, and that eroded for pose estimation.
+
+    The first list is an object's outline as seen (what the grasp planner keeps clear of:
+    eroding it would make neighbours look thinner than they are); the second is what
+    INKL-Pose reads. Both are one for one with ``detections``.
 
     Args:
         detections: from `InstanceDetector.detect`; depth (H, W) metres; K (3, 3).
@@ -206,21 +218,22 @@ def masks_for_pose(detections: list[Detection], depth: np.ndarray, K: np.ndarray
                                   np.random.default_rng(0))
     except NoTablePlane:
         plane = None
-    out = []
+    off_table, for_pose = [], []
     for det in detections:
         mask = det.mask.copy()
         if plane is not None:
             v, u = np.nonzero(mask & (depth > 0) & np.isfinite(depth))
             low = plane.height(pixels_to_points(u, v, depth[v, u], K)) < config.table_clearance_m
             mask[v[low], u[low]] = False
+        off_table.append(Detection(mask.copy(), det.category, det.score))
         floor = config.min_kept * mask.sum()
         for _ in range(config.erode_px):
             eroded = ndimage.binary_erosion(mask)
             if eroded.sum() < floor:
                 break
             mask = eroded
-        out.append(Detection(mask, det.category, det.score))
-    return out
+        for_pose.append(Detection(mask, det.category, det.score))
+    return off_table, for_pose
 
 
 def save_detector_checkpoint(folder: str | Path, net: DetectorNet, width: float,

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from grasping.cli import main
-from grasping.episode import Episode, OracleEstimator
+from grasping.episode import Episode, OracleEstimator, estimated_beliefs
+from perception.types import Detection, PoseEstimate
+from sim.render import Frame
 from sim.world import World, WorldConfig
 
 
@@ -92,3 +94,27 @@ def test_a_detector_that_finds_no_object_ends_the_round_with_the_reason(detector
     assert [r.reason for r in results] == ["nothing_detected"] * 2
     assert results[0].perception["masks"] == "detector"
     assert [r["reason"] for r in results[0].perception["rejected"]] == rejected
+
+
+class FixedEstimator:
+    """One valid estimate per detection, the identity pose 0.5 m ahead."""
+
+    def estimate(self, rgb, depth, K, detections):
+        return [PoseEstimate(d.category, np.eye(3), np.array([0.0, 0.0, 0.5]),
+                             np.full(3, 0.05), d.score) for d in detections]
+
+
+def test_a_belief_keeps_the_outline_it_was_seen_with_not_the_trimmed_mask():
+    h, w = 40, 60
+    K = np.array([[50.0, 0, 30], [0, 50.0, 20], [0, 0, 1]])
+    frame = Frame(np.zeros((h, w, 3), np.uint8), np.full((h, w), 0.5, np.float32),
+                  np.full((h, w), -1, np.int32), K, np.eye(4), {})
+    outline = np.zeros((h, w), bool)
+    outline[10:30, 20:40] = True
+    trimmed = np.zeros_like(outline)
+    trimmed[14:26, 24:36] = True
+    dets = {7: Detection(trimmed, "can", 0.8)}
+    beliefs, raw, _ = estimated_beliefs(FixedEstimator(), frame, dets, {7: outline})
+    assert len(beliefs[7].points_world) == outline.sum() and raw[7]["valid"]
+    beliefs, _, _ = estimated_beliefs(FixedEstimator(), frame, dets)
+    assert len(beliefs[7].points_world) == trimmed.sum()
