@@ -205,6 +205,7 @@ class Episode:
             seen: dict[int, np.ndarray] = {}
             if self.detector is None:
                 dets = renderer_detections(frame, ids, categories)
+                self.last_detections = dets
                 self.last_perception = {"masks": "renderer"}
             else:
                 found = self.detector.detect(frame.rgb, frame.depth)
@@ -216,9 +217,9 @@ class Episode:
                 dets = dict(zip(kept, for_pose, strict=True))
                 # Neighbours are kept clear of by their whole outline, not the eroded one.
                 seen = {i: d.mask for i, d in zip(kept, off_table, strict=True)}
+                self.last_detections = kept  # the viewer shows the detector's own masks
                 self.last_perception = {"masks": "detector", "detections": len(found),
                                         "rejected": [r.to_json() for r in rejected]}
-            self.last_detections = dets
             beliefs, raw, self.last_estimates = estimated_beliefs(self.estimator, frame, dets,
                                                                   seen)
             for i, e in raw.items():
