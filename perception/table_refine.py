@@ -30,6 +30,13 @@ plane (`perception.table`), an estimate is corrected in these cases:
    the symmetry axis is laid flat and the centre put one radius above the
    table.
 
+An object whose mask reaches the image's edge is seen only in part: its seen
+height bounds its height from below, so its box keeps the network's height
+where that is larger. (Its footprint is cut too, but growing it toward the
+network's extent, as for a laptop's hidden base, measured worse on val
+frames: the network's in-plane extents and centre are further off than a cut
+rectangle is.)
+
 An estimate outside these cases is left as the network gave it, and so is
 an upright one with too few depth points to measure and every estimate of
 a frame whose table plane cannot be fitted. So is an object that does not
@@ -80,6 +87,8 @@ class TableRefineConfig:
     off_table_m: float = 0.015
     """An object whose lowest seen point and estimated bottom are both this far above the
     table rests on something else: it is left as the network gave it."""
+    border_px: int = 2
+    """A mask within this many pixels of the image's edge is cut off by it."""
 
 
 MIN_PART_POINTS = 10
@@ -202,9 +211,16 @@ def _off_table(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
     return seen_bottom > margin and box_bottom > margin
 
 
+def cut_by_border(mask: np.ndarray, border_px: int) -> bool:
+    """Whether (H, W) ``mask`` reaches within ``border_px`` pixels of the image's edge."""
+    b = max(1, border_px)
+    return bool(mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any())
+
+
 def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
-                    config: TableRefineConfig) -> PoseEstimate:
-    """One estimate refined against the table; ``points`` (N, 3) are its masked depth points."""
+                    config: TableRefineConfig, cut: bool = False) -> PoseEstimate:
+    """One estimate refined against the table; ``points`` (N, 3) are its masked depth points,
+    ``cut`` whether its mask reaches the image's edge (`cut_by_border`)."""
     if not estimate.valid:
         return estimate
     n = plane.normal
@@ -221,14 +237,14 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         return estimate
     R = turn_onto(R[:, 1], n) @ R
     box = footprint(points, plane)
-    size[1] = box.top
-    t = t + (box.top / 2 - plane.height(t)) * n
+    size[1] = max(box.top, estimate.size[1]) if cut else box.top
+    t = t + (size[1] / 2 - plane.height(t)) * n
     refinement = "upright"
     if estimate.category in config.box_categories:
         snapped = _snap_to_footprint(R, box, config.yaw_deg)
         if snapped is not None:
             R, (size[0], size[2]) = snapped
-            t = box.centre + box.top / 2 * n
+            t = box.centre + size[1] / 2 * n
             if estimate.category in config.hidden_side_categories:
                 t, size = _extend_hidden_sides(R, t, size, estimate.t, estimate.size,
                                                config.hidden_side_ratio)
@@ -250,5 +266,6 @@ def refine_on_table(estimates: list[PoseEstimate], depth: np.ndarray, K: np.ndar
                     masks: list[np.ndarray], plane: TablePlane,
                     config: TableRefineConfig) -> list[PoseEstimate]:
     """Every estimate of a frame refined against its table ``plane`` (masks in the same order)."""
-    return [refine_estimate(e, masked_points(depth, K, m & np.isfinite(depth)), plane, config)
+    return [refine_estimate(e, masked_points(depth, K, m & np.isfinite(depth)), plane, config,
+                            cut_by_border(m, config.border_px))
             if e.valid else e for e, m in zip(estimates, masks, strict=True)]

@@ -1,9 +1,11 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from perception.metrics import rotation_error_deg
-from perception.table_refine import TableRefineConfig, refine_estimate
+from perception.table_refine import TableRefineConfig, cut_by_border, refine_estimate
 from perception.types import PoseEstimate, invalid_estimate
 from tests.perception.table_scene import (
     TABLE,
@@ -150,6 +152,35 @@ def test_a_laptop_seen_from_behind_its_lid_keeps_the_network_depth():
     camera = refine_estimate(PoseEstimate("camera", net.R, net.t, net.size, 1.0), points, TABLE,
                              CONFIG)
     assert camera.size[2] == pytest.approx(0.015, abs=0.003)
+
+
+def test_an_object_cut_by_the_image_edge_keeps_the_network_height_it_cannot_see():
+    rng = np.random.default_rng(8)
+    size = np.array([0.07, 0.2, 0.07])
+    R, t = resting_box(0, size, table_centre())
+    # The image's top edge cuts a bottle: only its lower 12 cm is seen.
+    points = box_surface_points(R, t, size, rng)
+    points = points[(points - t) @ R[:, 1] < 0.02]
+    net = PoseEstimate("bottle", turn(R[:, 0], 6) @ R, t + 0.01 * UP, size * 1.04, 1.0)
+    whole = refine_estimate(net, points, TABLE, CONFIG)
+    cut = refine_estimate(net, points, TABLE, CONFIG, cut=True)
+    assert cut.refinement == whole.refinement == "upright"
+    # Taken as all there is, the seen part makes the box 12 cm tall; taken as cut, the
+    # network's height stands and the centre sits half of it above the table.
+    assert whole.size[1] == pytest.approx(0.12, abs=0.005)
+    assert cut.size[1] == pytest.approx(1.04 * size[1])
+    assert TABLE.height(cut.t) == pytest.approx(0.52 * size[1], abs=1e-6)
+    # Where the network's box is the lower one, the seen height stands.
+    short = replace(net, size=size * 0.5)
+    assert refine_estimate(short, points, TABLE, CONFIG, cut=True).size[1] == whole.size[1]
+
+
+def test_a_mask_is_cut_when_it_reaches_the_image_edge():
+    mask = np.zeros((48, 64), bool)
+    mask[10:20, 10:20] = True
+    assert not cut_by_border(mask, 2)
+    mask[10:20, 62] = True
+    assert cut_by_border(mask, 2) and not cut_by_border(mask[:, :62], 1)
 
 
 def test_an_upright_can_is_centred_on_the_circle_of_its_side():
