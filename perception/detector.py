@@ -228,7 +228,9 @@ def trim_masks(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
         off_table.append(Detection(mask.copy(), det.category, det.score))
         floor = config.min_kept * mask.sum()
         for _ in range(config.erode_px):
-            eroded = ndimage.binary_erosion(mask)
+            # The image's edge is no outline (nothing spills over it): erode from inside only,
+            # so a mask cut by the edge still reaches it (`perception.table_refine` reads that).
+            eroded = ndimage.binary_erosion(mask, border_value=1)
             if eroded.sum() < floor:
                 break
             mask = eroded

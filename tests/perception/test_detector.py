@@ -140,3 +140,15 @@ def test_trimming_drops_the_table_for_both_masks_and_erodes_only_the_pose_one():
     assert (for_pose[0].category, for_pose[0].score) == ("can", 0.9)
     assert (masks_for_pose([Detection(spilled, "can", 0.9)], depth, K)[0].mask
             == for_pose[0].mask).all()
+
+
+def test_trimming_does_not_erode_a_mask_away_from_the_image_edge():
+    h, w = 120, 160
+    K = np.array([[200.0, 0, 80], [0, 200.0, 60], [0, 0, 1]])
+    depth = np.full((h, w), 0.6, np.float32)
+    block = np.zeros((h, w), bool)
+    block[40:80, 130:] = True  # cut by the right edge of the image
+    depth[block] = 0.5
+    (for_pose,) = masks_for_pose([Detection(block, "laptop", 0.9)], depth, K)
+    assert for_pose.mask[50:70, -1].all()  # kept at the edge of the image ...
+    assert not for_pose.mask[:, 130:132].any()  # ... eroded at the object's own edge
