@@ -88,7 +88,8 @@ class TableRefineConfig:
     """An object whose lowest seen point and estimated bottom are both this far above the
     table rests on something else: it is left as the network gave it."""
     border_px: int = 2
-    """A mask within this many pixels of the image's edge is cut off by it."""
+    """A mask within this many pixels of the image's edge (at least 1: touching it) is cut
+    off by it."""
 
 
 MIN_PART_POINTS = 10
