@@ -26,9 +26,18 @@ plane (`perception.table`), an estimate is corrected in these cases:
 4. Cans upright: a can is a cylinder, so its in-plane centre comes from a
    circle of the estimated radius fitted to the side between 20 and 80 % of
    its height (a bottle's shoulders and a bowl's open top do not fit one).
-5. Lying (bottle, can with the up axis within ``lying_deg`` of the plane):
-   the symmetry axis is laid flat and the centre put one radius above the
-   table.
+5. Lying (bottle, can with the up axis within ``lying_deg`` of the plane,
+   its seen top no higher than its diameter allows): the symmetry axis is
+   laid flat and the centre put one radius above the table. One leaning on
+   another in a pile rises higher, and keeps the network's tilt.
+6. Open vessels (bowl, mug) upright or upside down: which, the points say.
+   Seen from above, an upright vessel's middle is its inside, well below
+   its rim; an upside-down one's middle is its base, its highest part. (In
+   a pile many land upside down, and the network, which sees the object
+   alone, often calls them upright; a rim grasp of an upturned bowl closes
+   on its foot.) Where the middle's points settle it, the up axis is turned
+   onto the normal or against it; an upside-down vessel is boxed like an
+   upright one.
 
 An object whose mask reaches the image's edge is seen only in part: its seen
 height bounds its height from below, so its box keeps the network's height
@@ -90,8 +99,22 @@ class TableRefineConfig:
     border_px: int = 2
     """A mask within this many pixels of the image's edge (at least 1: touching it) is cut
     off by it."""
+    lying_margin: float = 0.3
+    """A bottle or can whose seen top rises above its diameter times 1 + this is not lying
+    on the table (in a pile it leans on another): it keeps the network's tilt."""
+    open_categories: tuple[str, ...] = ("bowl", "mug")
+    """Categories open at the top: upright or upside down is read from the points."""
+    open_depth: float = 0.3
+    """An open vessel's middle lies this fraction of its height below its top (its inside);
+    an upturned one's middle is its top."""
 
 
+TURN_OVER = np.diag([1.0, -1.0, -1.0])
+"""Half a turn about the canonical x axis: upright <-> upside down, the handle kept at +x."""
+MIDDLE_FRACTION = 0.4
+"""The middle of a footprint: within this fraction of its half width of the centre."""
+BASE_SHARE = 0.05
+"""An upturned vessel's base holds at least this share of its seen points."""
 MIN_PART_POINTS = 10
 """Fewer points than this on a mug's body or handle: that part is taken as unseen."""
 MAX_CIRCLE_SHIFT_M = 0.03
@@ -199,6 +222,38 @@ def _snap_to_handle(R, t, size, points, plane: TablePlane, top: float,
     return turn_onto(x, x_handle) @ R, body + (size[0] - size[2]) / 2 * x_handle
 
 
+def open_side_up(points: np.ndarray, plane: TablePlane, box: Footprint, diameter: float,
+                 depth: float) -> bool | None:
+    """Whether an open vessel on the table shows its inside (True: upright) or its base
+    (False: upside down) from above; None when the points do not settle it.
+
+    Upright takes most of the points over the footprint's middle low (inside); upside
+    down, nearly all of them high (a foot or a base) and a base's share of all the points.
+    (Over an upright mug's cavity the sensor's mixed pixels between the rim and the far
+    wall float at the rim's height, a few per cent of its points.) A footprint narrower
+    than half the estimated ``diameter`` (a vessel mostly hidden or cut off) settles
+    nothing.
+
+    Args:
+        points: (N, 3) its masked depth points; box: their footprint.
+        depth: the inside lies this fraction of the height below the top.
+    """
+    if float(min(box.extents)) < 0.5 * diameter:
+        return None
+    radius = MIDDLE_FRACTION * 0.5 * float(min(box.extents))
+    offset = points - box.centre
+    offset -= np.outer(offset @ plane.normal, plane.normal)
+    middle = plane.height(points[np.linalg.norm(offset, axis=1) < radius])
+    if len(middle) < MIN_PART_POINTS:
+        return None
+    inside = (1.0 - depth) * box.top
+    if np.median(middle) < inside:
+        return True
+    if np.percentile(middle, 10) > inside and len(middle) >= BASE_SHARE * len(points):
+        return False
+    return None
+
+
 CORNERS = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
 
 
@@ -210,6 +265,16 @@ def _off_table(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
     seen_bottom = float(np.percentile(plane.height(points), 2))
     box_bottom = float(plane.height(CORNERS * estimate.size @ estimate.R.T + estimate.t).min())
     return seen_bottom > margin and box_bottom > margin
+
+
+def _low_enough_to_lie(points: np.ndarray, plane: TablePlane, diameter: float,
+                       margin: float) -> bool:
+    """Whether the seen points stay below what a cylinder of ``diameter`` lying on the table
+    reaches (times 1 + ``margin``); a bottle leaning on another rises above it. Too few
+    points to tell: True."""
+    if len(points) < MIN_POINTS:
+        return True
+    return float(np.percentile(plane.height(points), 98)) <= (1.0 + margin) * diameter
 
 
 def cut_by_border(mask: np.ndarray, border_px: int) -> bool:
@@ -229,16 +294,30 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     if _off_table(estimate, points, plane, config.off_table_m):
         return estimate
     tilt = _angle_deg(R[:, 1], n)
-    if estimate.category in LYING_CATEGORIES and abs(90.0 - tilt) < config.lying_deg:
+    if (estimate.category in LYING_CATEGORIES and abs(90.0 - tilt) < config.lying_deg
+            and _low_enough_to_lie(points, plane, size[0], config.lying_margin)):
         y = R[:, 1] - (R[:, 1] @ n) * n
         R = turn_onto(R[:, 1], y / np.linalg.norm(y)) @ R
         t = t + (size[0] / 2 - plane.height(t)) * n
         return replace(estimate, R=R, t=t, refinement="lying")
-    if tilt > config.upright_deg or len(points) < MIN_POINTS:
+    vessel = estimate.category in config.open_categories
+    estimated_upside_down = vessel and 180.0 - tilt <= config.upright_deg
+    if (tilt > config.upright_deg and not estimated_upside_down) or len(points) < MIN_POINTS:
         return estimate
-    R = turn_onto(R[:, 1], n) @ R
     box = footprint(points, plane)
+    upside_down = estimated_upside_down
+    if vessel:
+        upright = open_side_up(points, plane, box, float(min(size[0], size[2])),
+                               config.open_depth)
+        upside_down = upside_down if upright is None else not upright
+    if upside_down != estimated_upside_down:
+        R = R @ TURN_OVER
     size[1] = max(box.top, estimate.size[1]) if cut else box.top
+    if upside_down:  # boxed as an upright one is, turned over
+        R = turn_onto(R[:, 1], -n) @ R
+        t = t + (size[1] / 2 - plane.height(t)) * n
+        return replace(estimate, R=R, t=t, size=size, refinement="upside-down")
+    R = turn_onto(R[:, 1], n) @ R
     t = t + (size[1] / 2 - plane.height(t)) * n
     refinement = "upright"
     if estimate.category in config.box_categories:

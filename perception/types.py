@@ -47,7 +47,7 @@ class PoseEstimate:
     """Why the estimate is invalid (empty when valid)."""
     refinement: str = ""
     """What the table refinement changed: "upright", "upright+footprint", "upright+handle",
-    "upright+circle", "lying" or "" (nothing)."""
+    "upright+circle", "upside-down" (a bowl or mug turned over), "lying" or "" (nothing)."""
 
     def to_json(self) -> dict:
         return {"category": self.category, "R": self.R.tolist(), "t": self.t.tolist(),

@@ -56,10 +56,10 @@ def test_yaw_beyond_the_gate_and_other_categories_keep_the_network_yaw():
     out = refine_estimate(PoseEstimate("camera", far, t, size, 1.0), points, TABLE, CONFIG)
     assert out.refinement == "upright"
     assert rotation_error_deg(out.R, far, symmetric=False) < 1e-3
-    bowl = refine_estimate(PoseEstimate("bowl", turn(UP, 9) @ R, t, size, 1.0), points, TABLE,
-                           CONFIG)
-    assert bowl.refinement == "upright"
-    assert rotation_error_deg(bowl.R, turn(UP, 9) @ R, symmetric=False) < 1e-3
+    bottle = refine_estimate(PoseEstimate("bottle", turn(UP, 9) @ R, t, size, 1.0), points,
+                             TABLE, CONFIG)
+    assert bottle.refinement == "upright"
+    assert rotation_error_deg(bottle.R, turn(UP, 9) @ R, symmetric=False) < 1e-3
 
 
 def test_a_strongly_tilted_estimate_is_left_alone():
@@ -85,6 +85,26 @@ def test_a_lying_can_is_laid_flat_one_radius_above_the_table():
     mug = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), np.zeros((0, 3)), TABLE,
                           CONFIG)
     assert mug.refinement == "" and mug.R is R_net
+
+
+def test_a_bottle_leaning_on_another_keeps_its_tilt():
+    size = np.array([0.07, 0.2, 0.07])
+    u, w = in_plane_basis(UP)
+    R = turn(w, 20) @ np.stack([UP, u, np.cross(UP, u)], axis=1)  # one end 7 cm up
+    t = table_centre() + (0.035 + 0.1 * np.sin(np.radians(20))) * UP
+    rng = np.random.default_rng(8)
+    along = rng.uniform(-0.1, 0.1, 3000)
+    phi = rng.uniform(0, np.pi, 3000)  # the upper half of its side, as a camera sees it
+    local = np.stack([0.035 * np.cos(phi), along, 0.035 * np.sin(phi)], axis=1)
+    points = local @ R.T + t
+    out = refine_estimate(PoseEstimate("bottle", R, t, size, 1.0), points, TABLE, CONFIG)
+    assert out.refinement == "" and out.R is R
+    # Laid on the table, the same bottle is laid flat.
+    flat = np.stack([UP, u, np.cross(UP, u)], axis=1)
+    t_flat = table_centre() + 0.035 * UP
+    lying = refine_estimate(PoseEstimate("bottle", turn(w, 12) @ flat, t_flat, size, 1.0),
+                            local @ flat.T + t_flat, TABLE, CONFIG)
+    assert lying.refinement == "lying"
 
 
 def test_invalid_estimates_pass_through():
@@ -124,6 +144,38 @@ def test_a_hidden_handle_keeps_the_network_yaw():
     out = refine_estimate(PoseEstimate("mug", net_R, t, size, 1.0), points, TABLE, CONFIG)
     assert out.refinement == "upright"
     assert rotation_error_deg(out.R, net_R, symmetric=False) < 1e-3
+
+
+def bowl_scene(rng, upside_down: bool):
+    """A bowl (radius 7 cm, 6 cm tall) on the table, as the camera sees it: from above, its
+    inside and rim when upright, its outside dome when upside down."""
+    radius, height = 0.07, 0.06
+    size = np.array([2 * radius, height, 2 * radius])
+    R, t = resting_box(10, size, table_centre())
+    rho = radius * np.sqrt(rng.uniform(0, 1, 3000))
+    theta = rng.uniform(0, 2 * np.pi, 3000)
+    bowl_y = -height / 2 + 0.006 + (height - 0.006) * (rho / radius) ** 2  # the inside
+    if upside_down:
+        bowl_y = height / 2 - height * (rho / radius) ** 2  # the outside, turned over
+    local = np.stack([rho * np.cos(theta), bowl_y, rho * np.sin(theta)], axis=1)
+    return R, t, size, local @ R.T + t
+
+
+@pytest.mark.parametrize("upside_down", [False, True])
+def test_a_bowl_is_turned_the_way_its_seen_inside_or_base_says(upside_down):
+    R, t, size, points = bowl_scene(np.random.default_rng(7), upside_down)
+    truth = R @ np.diag([1.0, -1.0, -1.0]) if upside_down else R
+    # The network's mistake: the other way up, tilted 8 deg.
+    wrong = turn(R[:, 0], 8) @ (R if upside_down else R @ np.diag([1.0, -1.0, -1.0]))
+    out = refine_estimate(PoseEstimate("bowl", wrong, t + 0.01 * UP, size, 1.0), points, TABLE,
+                          CONFIG)
+    assert out.refinement == ("upside-down" if upside_down else "upright")
+    assert rotation_error_deg(out.R, truth, symmetric=True) < 1.0
+    assert np.linalg.norm(out.t - t) < 0.004
+    # Left alone, the points agree with the network: only the tilt is taken out.
+    right = refine_estimate(PoseEstimate("bowl", turn(R[:, 0], 8) @ truth, t, size, 1.0), points,
+                            TABLE, CONFIG)
+    assert rotation_error_deg(right.R, truth, symmetric=True) < 1.0
 
 
 def test_too_few_points_to_measure_leave_an_upright_estimate_alone():
