@@ -20,14 +20,17 @@ Two ways through a scene:
   is found for any object left, or two attempts in a row fail; every
   attempt starts from a fresh render and perception of the scene as it now
   is, and a failed object stays and may be tried again (after the others:
-  the object that just failed goes to the back of the order). Reports GSR
-  (successes / attempts) and DR (objects removed / objects).
+  the object that just failed goes to the back of the order), with a grasp
+  other than the ones that failed on it. Grasps placed by a pose the scene
+  did not confirm (`ObjectBelief.pose_trusted`), or of an object a grasp
+  already failed on, are tried only when no object has another. Reports
+  GSR (successes / attempts) and DR (objects removed / objects).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -132,6 +135,8 @@ def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
     seen_masks = seen_masks or {}
     ids = list(detections)
     estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, list(detections.values()))
+    table = getattr(estimator, "table", None)  # the refinement's config, where it has one
+    refines = table is not None and table.enabled
     beliefs, raw = {}, {}
     for i, e in zip(ids, estimates, strict=True):
         raw[i] = e.to_json()
@@ -140,7 +145,8 @@ def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
         T_cam_obj = np.eye(4)
         T_cam_obj[:3, :3], T_cam_obj[:3, 3] = e.R, e.t
         beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
-                                  _object_points(frame, i, seen_masks.get(i, detections[i].mask)))
+                                  _object_points(frame, i, seen_masks.get(i, detections[i].mask)),
+                                  pose_trusted=not refines or bool(e.refinement))
     return beliefs, raw, dict(zip(ids, estimates, strict=True))
 
 
@@ -291,6 +297,7 @@ class Episode:
         limit = max_attempts if max_attempts is not None else 2 * n + 2
         attempts: list[PickResult] = []
         stopped, failed_last = "attempt limit", None
+        failed_grasps: dict[int, list[np.ndarray]] = {}  # by object: not planned again
         while len(attempts) < limit:
             left = set(self.on_table())
             if not left:
@@ -298,6 +305,10 @@ class Episode:
                 break
             start = time.perf_counter()
             beliefs, raw = self.perceive()  # renders only: ``left`` still holds
+            # A failed grasp is evidence against the pose it was placed by: the object's
+            # pose is no longer trusted, and the grasps that failed are not repeated.
+            beliefs = {i: replace(b, failed_grasps=tuple(failed_grasps[i]), pose_trusted=False)
+                       if i in failed_grasps else b for i, b in beliefs.items()}
             order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
             if failed_last is not None:  # the object that just failed goes to the back
                 order.sort(key=lambda b: b.object_id == failed_last)
@@ -310,6 +321,9 @@ class Episode:
             result.perception = self.last_perception
             attempts.append(result)
             failed_last = None if result.success else result.object_id
+            if not result.success and result.grasp is not None:
+                failed_grasps.setdefault(result.object_id, []).append(
+                    np.asarray(result.grasp["T_world_tcp"]))
             if len(attempts) >= 2 and not (attempts[-1].success or attempts[-2].success):
                 stopped = "two failures in a row"
                 break
@@ -318,18 +332,23 @@ class Episode:
     def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict
                          ) -> PickResult | None:
         """Plans the objects in ``order`` and executes the first grasp found; None when no
-        object has one."""
-        for target in order:
-            others = [b for b in beliefs.values() if b.object_id != target.object_id]
-            grasp, _ = plan(target, others, self.world, self.config.planner)
-            self.last_grasp = grasp
-            if self.on_plan is not None:
-                self.on_plan(target, others, grasp)
-            if grasp is None:
-                continue
-            result = self.execute(grasp)
-            result.estimate = raw.get(target.object_id)
-            return result
+        object has one. Grasps placed by a pose the scene did not confirm come last, after
+        every object's confident ones (`planner.is_confident`)."""
+        for confident_only in (True, False):
+            for target in order:
+                if not confident_only and target.pose_trusted:
+                    continue  # all its grasps were planned in the first pass
+                others = [b for b in beliefs.values() if b.object_id != target.object_id]
+                grasp, _ = plan(target, others, self.world, self.config.planner,
+                                confident_only=confident_only)
+                self.last_grasp = grasp
+                if self.on_plan is not None:
+                    self.on_plan(target, others, grasp)
+                if grasp is None:
+                    continue
+                result = self.execute(grasp)
+                result.estimate = raw.get(target.object_id)
+                return result
         return None
 
     def pick(self, target: ObjectBelief, others: list[ObjectBelief],

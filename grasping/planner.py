@@ -35,6 +35,14 @@ is also tried with the closing axis flipped by 180 deg (the same grasp for a
 parallel gripper); the flip that turns the wrist less is kept, which avoided
 an IK local minimum at a joint limit in the measurements.
 
+Where the scene did not confirm the pose (`ObjectBelief.pose_trusted`: the
+table refinement left the network's estimate alone, as for an object tilted
+against others in a pile), the top-down grasps over the seen points rank above
+the category's, and only they count as confident (`is_confident`; the clearing
+round tries the others last): in piles 10 deg 5 cm holds for about a third of
+the objects, and a wrong pose puts a rim or body grasp beside the object.
+Grasps that already failed on an object (`failed_grasps`) are not planned again.
+
 Clutter rule (`pick_order`): objects resting on others first, then the
 object nearest to the robot base, so the arm seldom reaches over an object
 that is still to be picked.
@@ -56,6 +64,13 @@ FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 PALM = (np.array([0.0, 0.0, -0.075]), np.array([0.032, 0.105, 0.031]))
 FINGER_HALF = np.array([0.011, 0.006, 0.029])
 FINGER_CENTRE_Z = -0.017
+UNTRUSTED_SEEN_PRIOR = 1.5
+"""Preference of a seen-points grasp of an object whose pose is not trusted: above every
+canonical grasp's."""
+FAILED_NEAR_M = 0.02
+FAILED_NEAR_DEG = 30.0
+"""A candidate this close (position and closing axis, either way) to a failed grasp of the
+same object repeats it."""
 MIN_SWEEP_POINTS = 8
 """Observed points in the closing sweep needed to measure a width from them."""
 TOP_DOWN_COS = 0.9
@@ -101,6 +116,12 @@ class ObjectBelief:
     size: np.ndarray
     points_world: np.ndarray | None = None
     """Observed points of the object (N, 3), world frame."""
+    pose_trusted: bool = True
+    """Whether the scene confirmed the pose (the table refinement took it). Where it did not
+    (an object tilted against others in a pile, or resting on them), the grasps read off the
+    seen points rank above the category's, which the pose places."""
+    failed_grasps: tuple[np.ndarray, ...] = ()
+    """(4, 4) TCP poses already tried on this object that failed: not planned again."""
 
 
 @dataclass
@@ -249,14 +270,27 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
         poses.append((g.name, pose, g.width, g.prior))
     for name, pose, prior in seen_top_grasps(target.points_world):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
-        poses.append((name, pose, GRIPPER_OPENING_M, prior))
+        poses.append((name, pose, GRIPPER_OPENING_M,
+                      prior if target.pose_trusted else UNTRUSTED_SEEN_PRIOR))
     out = []
     for name, pose, feature_width, prior in poses:
+        if _repeats_a_failure(pose, target.failed_grasps):
+            continue
         grasp = _filtered(name, pose, feature_width, prior, target, others, T_home, config,
                           seen_required=points is not None)
         if grasp is not None:
             out.append(grasp)
     return sorted(out, key=lambda gr: -gr.score)
+
+
+def _repeats_a_failure(pose: np.ndarray, failed: tuple[np.ndarray, ...]) -> bool:
+    """Whether ``pose`` (4, 4) is, for a parallel gripper, one of the ``failed`` grasps again:
+    its TCP within `FAILED_NEAR_M` and its approach and closing axes within
+    `FAILED_NEAR_DEG` (the closing axis either way round)."""
+    cos = np.cos(np.radians(FAILED_NEAR_DEG))
+    return any(np.linalg.norm(pose[:3, 3] - f[:3, 3]) < FAILED_NEAR_M
+               and pose[:3, 2] @ f[:3, 2] > cos and abs(pose[:3, 1] @ f[:3, 1]) > cos
+               for f in failed)
 
 
 def _filtered(name: str, pose: np.ndarray, feature_width: float, prior: float,
@@ -332,12 +366,16 @@ def _hits(box, belief: ObjectBelief, margin: float) -> bool:
 
 
 def plan(target: ObjectBelief, others: list[ObjectBelief], world,
-         config: PlannerConfig = PlannerConfig()) -> tuple[Grasp | None, str]:
-    """The best reachable grasp of ``target``, or None with the failure reason."""
+         config: PlannerConfig = PlannerConfig(), confident_only: bool = False
+         ) -> tuple[Grasp | None, str]:
+    """The best reachable grasp of ``target``, or None with the failure reason;
+    ``confident_only``: none placed by a pose the scene did not confirm (`is_confident`)."""
     from grasping.controller import home_tcp_pose, solve_reachability
 
     T_home = home_tcp_pose(world)
     candidates = candidate_grasps(target, others, T_home, config)
+    if confident_only:
+        candidates = [g for g in candidates if is_confident(g, target)]
     if not candidates:
         return None, "no_grasp_found"
     for grasp in candidates[:config.max_ik_checks]:
@@ -350,6 +388,12 @@ def plan(target: ObjectBelief, others: list[ObjectBelief], world,
                 variant.q_grasp = q
                 return variant, ""
     return None, "ik_failed"
+
+
+def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:
+    """Whether a grasp stands on something checked: a trusted pose, or the seen points
+    themselves. (In piles, grasps placed by an unconfirmed pose held 2 of 16 times.)"""
+    return target.pose_trusted or grasp.source == "seen-top"
 
 
 def _flipped(grasp: Grasp) -> Grasp:

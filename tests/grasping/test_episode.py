@@ -104,12 +104,16 @@ class FixedEstimator:
                              np.full(3, 0.05), d.score) for d in detections]
 
 
+def flat_frame(h: int = 40, w: int = 60) -> Frame:
+    """A frame of nothing but a wall 0.5 m ahead (the camera at the world origin)."""
+    K = np.array([[50.0, 0, w / 2], [0, 50.0, h / 2], [0, 0, 1]])
+    return Frame(np.zeros((h, w, 3), np.uint8), np.full((h, w), 0.5, np.float32),
+                 np.full((h, w), -1, np.int32), K, np.eye(4), {})
+
+
 def test_a_belief_keeps_the_outline_it_was_seen_with_not_the_trimmed_mask():
-    h, w = 40, 60
-    K = np.array([[50.0, 0, 30], [0, 50.0, 20], [0, 0, 1]])
-    frame = Frame(np.zeros((h, w, 3), np.uint8), np.full((h, w), 0.5, np.float32),
-                  np.full((h, w), -1, np.int32), K, np.eye(4), {})
-    outline = np.zeros((h, w), bool)
+    frame = flat_frame()
+    outline = np.zeros(frame.depth.shape, bool)
     outline[10:30, 20:40] = True
     trimmed = np.zeros_like(outline)
     trimmed[14:26, 24:36] = True
@@ -118,3 +122,32 @@ def test_a_belief_keeps_the_outline_it_was_seen_with_not_the_trimmed_mask():
     assert len(beliefs[7].points_world) == outline.sum() and raw[7]["valid"]
     beliefs, _, _ = estimated_beliefs(FixedEstimator(), frame, dets)
     assert len(beliefs[7].points_world) == trimmed.sum()
+
+
+class RefiningEstimator(FixedEstimator):
+    """A fixed estimate that the table refinement took or left, as ``refinement`` says."""
+
+    def __init__(self, refinement: str, enabled: bool = True):
+        from perception.table_refine import TableRefineConfig
+
+        self.refinement, self.table = refinement, TableRefineConfig(enabled=enabled)
+
+    def estimate(self, rgb, depth, K, detections):
+        from dataclasses import replace
+
+        return [replace(e, refinement=self.refinement)
+                for e in super().estimate(rgb, depth, K, detections)]
+
+
+@pytest.mark.parametrize("estimator, trusted", [
+    (FixedEstimator(), True),  # no refinement to confirm anything: the pose stands
+    (RefiningEstimator("upright"), True),
+    (RefiningEstimator(""), False),  # the refinement ran and left the pose alone
+    (RefiningEstimator("", enabled=False), True),  # the network alone, by choice
+])
+def test_a_pose_the_table_refinement_left_alone_is_not_trusted(estimator, trusted):
+    frame = flat_frame()
+    mask = np.zeros(frame.depth.shape, bool)
+    mask[10:30, 20:40] = True
+    beliefs, _, _ = estimated_beliefs(estimator, frame, {3: Detection(mask, "bowl", 0.9)})
+    assert beliefs[3].pose_trusted is trusted

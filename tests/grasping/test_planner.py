@@ -7,6 +7,7 @@ from grasping.planner import (
     _boxes_overlap,
     candidate_grasps,
     hand_boxes,
+    is_confident,
     observed_width,
     pick_order,
 )
@@ -207,3 +208,33 @@ def test_a_finger_landing_on_the_target_slides_the_grasp_along_its_closing_axis(
         slide = g.T_world_tcp[1, 3]
         assert -0.0101 < slide < -0.004  # away from the knob, by 5 or 10 mm
         assert g.opening / 2 - abs(slide) > 0.027  # the can still between the fingers
+
+
+def test_an_untrusted_pose_ranks_the_grasps_off_the_seen_points_first():
+    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    size = np.array([0.054, 0.12, 0.054])
+    trusted = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, points)
+    assert candidate_grasps(trusted, [], HOME)[0].source == "top"
+    untrusted = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, points,
+                             pose_trusted=False)
+    ranked = candidate_grasps(untrusted, [], HOME)
+    assert ranked[0].source == "seen-top" and {g.source for g in ranked} >= {"top", "side"}
+    # Of those, only the ones off the seen points count as confident; all of a trusted pose.
+    assert {g.source for g in ranked if is_confident(g, untrusted)} == {"seen-top"}
+    assert all(is_confident(g, trusted) for g in candidate_grasps(trusted, [], HOME))
+
+
+def test_grasps_that_failed_on_an_object_are_not_planned_again():
+    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.054, 0.12, 0.054]),
+                       points)
+    first = candidate_grasps(can, [], HOME)[0]
+    can.failed_grasps = (first.T_world_tcp @ np.diag([-1.0, -1.0, 1.0, 1.0]),)  # either way
+    again = candidate_grasps(can, [], HOME)
+    assert again, "other grasps are left"
+    for g in again:
+        near = np.linalg.norm(g.T_world_tcp[:3, 3] - first.T_world_tcp[:3, 3]) < 0.02
+        same_axes = (g.T_world_tcp[:3, 2] @ first.T_world_tcp[:3, 2] > 0.87
+                     and abs(g.T_world_tcp[:3, 1] @ first.T_world_tcp[:3, 1]) > 0.87)
+        assert not (near and same_axes)
+
