@@ -56,7 +56,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps
-from grasping.seen_grasps import seen_top_grasps
+from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 # Hand volumes in the TCP frame (centre, half extents): palm, and one finger
@@ -393,7 +393,7 @@ def plan(target: ObjectBelief, others: list[ObjectBelief], world,
 def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:
     """Whether a grasp stands on something checked: a trusted pose, or the seen points
     themselves. (In piles, grasps placed by an unconfirmed pose held 2 of 16 times.)"""
-    return target.pose_trusted or grasp.source == "seen-top"
+    return target.pose_trusted or grasp.source == SEEN_TOP
 
 
 def _flipped(grasp: Grasp) -> Grasp:

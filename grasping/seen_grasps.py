@@ -17,6 +17,8 @@ import numpy as np
 
 from grasping.grasps import tcp_pose
 
+SEEN_TOP = "seen-top"
+"""The grasps' source name (`planner.Grasp.source`)."""
 SEEN_PRIOR = 0.4
 """Preference of a seen-points grasp: below every canonical grasp's."""
 TOP_LAYER_M = 0.03
@@ -43,5 +45,5 @@ def seen_top_grasps(points_world: np.ndarray | None, directions: int = 12
     height = top - float(np.percentile(z, 2))
     position = np.array([*centre, top - min(DEPTH_M, 0.5 * height)])
     down = np.array([0.0, 0.0, -1.0])
-    return [("seen-top", tcp_pose(position, down, [np.cos(a), np.sin(a), 0.0]), SEEN_PRIOR)
+    return [(SEEN_TOP, tcp_pose(position, down, [np.cos(a), np.sin(a), 0.0]), SEEN_PRIOR)
             for a in np.linspace(0, np.pi, directions, endpoint=False)]

@@ -313,12 +313,10 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     if upside_down != estimated_upside_down:
         R = R @ TURN_OVER
     size[1] = max(box.top, estimate.size[1]) if cut else box.top
-    if upside_down:  # boxed as an upright one is, turned over
-        R = turn_onto(R[:, 1], -n) @ R
-        t = t + (size[1] / 2 - plane.height(t)) * n
-        return replace(estimate, R=R, t=t, size=size, refinement="upside-down")
-    R = turn_onto(R[:, 1], n) @ R
+    R = turn_onto(R[:, 1], -n if upside_down else n) @ R
     t = t + (size[1] / 2 - plane.height(t)) * n
+    if upside_down:  # boxed as an upright one is, turned over
+        return replace(estimate, R=R, t=t, size=size, refinement="upside-down")
     refinement = "upright"
     if estimate.category in config.box_categories:
         snapped = _snap_to_footprint(R, box, config.yaw_deg)
