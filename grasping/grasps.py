@@ -72,6 +72,26 @@ def _tangent(phi: float) -> np.ndarray:
     return np.array([-np.sin(phi), 0.0, np.cos(phi)])
 
 
+TURNED_OVER = {"can": (0, ("top", "side")), "mug": (0, ("handle", "body")),
+               "camera": (2, ("body",))}
+"""Categories whose grasped features look the same turned upside down: (the canonical axis
+of the half turn, the grasps that still hold). The mug turns about x, which keeps its handle
+at +x (its rim is on the table then); the camera about z, which keeps the lens at +z (the
+body's bottom is as wide as its top, the hump left aside). An upside-down bowl has no grasp
+for an 8 cm hand (its rim is on the table, its foot ring is a dome), a bottle no neck."""
+
+
+def turned_over(category: str) -> tuple[np.ndarray, tuple[str, ...]] | None:
+    """(4, 4) half turn that maps the ``category``'s canonical frame onto itself turned upside
+    down, and the grasps valid in the turned frame; None where the category has none."""
+    if category not in TURNED_OVER:
+        return None
+    axis, names = TURNED_OVER[category]
+    turn = np.eye(4)
+    turn[:3, :3] = np.diag([-1.0 if i != axis else 1.0 for i in range(3)])
+    return turn, names
+
+
 DOWN = np.array([0.0, -1.0, 0.0])
 Y_UP = np.array([0.0, 1.0, 0.0])
 LID_ABOVE_BASE_M = 0.03

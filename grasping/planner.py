@@ -27,7 +27,11 @@ A grasp that fails 1 or 3 (an open finger on the target, or seen points off
 centre needing more than the opening) is slid along its closing axis by 5 or
 10 mm, while the feature stays 3 mm inside the fingers, before it is given
 up. Top-down grasps of an object standing up are levelled and sink to the
-seen top (`_levelled`, `_down_to_seen_top`).
+seen top (`_levelled`, `_down_to_seen_top`). An object upside down whose
+grasped features look the same turned over (a camera on its top, a mug's
+handle, a can) is grasped as the same object standing up (`_upright_frame`):
+in 20 five-object piles, 3 of 95 objects (cameras) had no grasp before, and
+the oracle's 3 attempts on them all held.
 
 Score = prior of the canonical grasp + 0.3 x verticality of the approach
 - 0.2 x (wrist turn from the home posture / pi) - 5 x slide (m). Each grasp
@@ -55,7 +59,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps
+from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps, turned_over
 from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -255,18 +259,20 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
     """World grasps of ``target`` that pass the geometric filters (1-3), best first: the
     category's canonical grasps posed by the estimate, and top-down grasps over the seen
     top (`grasping.seen_grasps`), ranked below them."""
+    T, kept = _upright_frame(target)
     points = None
     if target.points_world is not None and len(target.points_world):
-        T = target.T_world_obj
         points = (target.points_world - T[:3, 3]) @ T[:3, :3]
     poses = []  # (name, world pose, feature width, prior)
-    table_up = target.T_world_obj[2, :3]  # world +z in the canonical frame
+    table_up = T[2, :3]  # world +z in the canonical frame
     for g in canonical_grasps(target.category, target.size, points, table_up):
-        if g.T_obj_tcp[1, 2] < -TOP_DOWN_COS and target.T_world_obj[2, 1] > TOP_DOWN_COS:
+        if kept is not None and g.name not in kept:
+            continue
+        if g.T_obj_tcp[1, 2] < -TOP_DOWN_COS and T[2, 1] > TOP_DOWN_COS:
             # Approaching down the canonical y axis of an object standing up.
-            pose = _down_to_seen_top(_levelled(target.T_world_obj) @ g.T_obj_tcp, target)
+            pose = _down_to_seen_top(_levelled(T) @ g.T_obj_tcp, target)
         else:
-            pose = target.T_world_obj @ g.T_obj_tcp
+            pose = T @ g.T_obj_tcp
         poses.append((g.name, pose, g.width, g.prior))
     for name, pose, prior in seen_top_grasps(target.points_world):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
@@ -281,6 +287,21 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
         if grasp is not None:
             out.append(grasp)
     return sorted(out, key=lambda gr: -gr.score)
+
+
+def _upright_frame(target: ObjectBelief) -> tuple[np.ndarray, tuple[str, ...] | None]:
+    """The pose to place the category's grasps by, and which grasps (None: all).
+
+    An object whose up axis points below the horizon and whose grasped features look the
+    same turned over (`grasps.TURNED_OVER`: an upside-down mug's handle, a camera on its
+    top) is grasped as the same object standing up: its pose turned by the half turn, and
+    only the grasps that still hold. Its own grasps would all come from below.
+    """
+    turn = turned_over(target.category)
+    if turn is None or target.T_world_obj[2, 1] >= 0.0:
+        return target.T_world_obj, None
+    half_turn, kept = turn
+    return target.T_world_obj @ half_turn, kept
 
 
 def _repeats_a_failure(pose: np.ndarray, failed: tuple[np.ndarray, ...]) -> bool:

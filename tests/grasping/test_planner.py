@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import trimesh
 
 from grasping.grasps import canonical_grasps, tcp_pose
 from grasping.planner import (
@@ -11,6 +12,8 @@ from grasping.planner import (
     observed_width,
     pick_order,
 )
+from grasping.seen_grasps import SEEN_TOP
+from scenes.registry import make_instance
 
 HOME = tcp_pose([0.3, 0.0, 0.5], [0, 0, -1], [0, 1, 0])
 
@@ -238,3 +241,35 @@ def test_grasps_that_failed_on_an_object_are_not_planned_again():
                      and abs(g.T_world_tcp[:3, 1] @ first.T_world_tcp[:3, 1]) > 0.87)
         assert not (near and same_axes)
 
+
+
+def _posed_mesh_points(category: str, T_world_obj: np.ndarray, seed: int = 3):
+    """A procedural instance's surface points (all round) posed by ``T_world_obj``, and its
+    size: a seen object whose pose is exactly known."""
+    instance = make_instance(category, seed)
+    points = trimesh.sample.sample_surface(instance.mesh(), 3000, seed=0)[0]
+    return points @ T_world_obj[:3, :3].T + T_world_obj[:3, 3], instance.size
+
+
+def test_an_upside_down_mug_or_camera_is_grasped_as_if_standing_up():
+    turn_over = np.diag([1.0, -1.0, -1.0, 1.0])  # a half turn about the canonical x axis
+    for category, seed, expected in (("mug", 12, "handle"), ("camera", 3, "body")):
+        size = make_instance(category, seed).size
+        standing = upright(0.5, 0.0, 0.3, size[1] / 2)
+        upside_down = standing @ turn_over
+        grasps = {}
+        for name, T in (("standing", standing), ("upside down", upside_down)):
+            points, _ = _posed_mesh_points(category, T, seed)
+            grasps[name] = [g for g in candidate_grasps(ObjectBelief(0, category, T, size, points),
+                                                        [], HOME) if g.source == expected]
+        assert grasps["upside down"], f"no {expected} grasp of an upside-down {category}"
+        assert all(g.T_world_tcp[2, 2] < -0.9 for g in grasps["upside down"])  # from above
+        # Turned about its x axis, the mug's handle (and the camera's body) stays put.
+        best = [grasps[name][0].T_world_tcp[:3, 3] for name in ("standing", "upside down")]
+        assert np.allclose(best[0][:2], best[1][:2], atol=0.01)
+    # An upside-down bowl: the rim is on the table, and nothing of the category holds.
+    size = make_instance("bowl", 3).size
+    upside_down = upright(0.5, 0.0, 0.3, size[1] / 2) @ turn_over
+    points, _ = _posed_mesh_points("bowl", upside_down)
+    assert not [g for g in candidate_grasps(ObjectBelief(0, "bowl", upside_down, size, points),
+                                            [], HOME) if g.source != SEEN_TOP]
