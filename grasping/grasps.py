@@ -197,6 +197,11 @@ def laptop_lid_grasps(size: np.ndarray, points: np.ndarray | None,
     """
     if points is None or float(size[1]) < 0.05:
         return []  # closed: a flat slab with no edge the fingers can reach
+    if float(table_up[1]) < 0.0:
+        # Turned over onto the lid's back, the base stands up instead; pinched by its front
+        # edge, far from the centre of mass, it held 1 time of 12 in five- and ten-object
+        # piles (the oracle's poses among them), where grasps over the seen top held 4 of 6.
+        return []
     height = points @ table_up
     lid = points[height > np.percentile(height, 1) + LID_ABOVE_BASE_M]
     if len(lid) < 20:

@@ -51,3 +51,10 @@ def test_a_closed_laptop_or_a_cloud_without_a_lid_has_no_lid_grasp():
     base_only = points[points[:, 1] < -SIZE[1] / 2 + 0.02]
     assert laptop_lid_grasps(SIZE, base_only) == []
     assert laptop_lid_grasps(SIZE, None) == []
+
+
+def test_a_laptop_turned_over_onto_its_lid_has_no_lid_grasp():
+    points, *_ = _laptop_points(110.0, 0.0)
+    assert laptop_lid_grasps(SIZE, points, np.array([0.0, 1.0, 0.0]))
+    turned_over = np.array([0.0, -0.6, 0.8])  # the canonical y axis 127 deg from the table's up
+    assert laptop_lid_grasps(SIZE, points, turned_over) == []
