@@ -105,7 +105,8 @@ class OracleEstimator:
         for i in ids:
             obj = self.world.objects[i]
             out[i] = ObjectBelief(i, obj.category, self.world.T_world_obj(obj),
-                                  obj.instance.size.copy(), _object_points(frame, i))
+                                  obj.instance.size.copy(), _object_points(frame, i),
+                                  seen_from=frame.T_world_cam[:3, 3].copy())
         return out
 
 
@@ -146,7 +147,8 @@ def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
         T_cam_obj[:3, :3], T_cam_obj[:3, 3] = e.R, e.t
         beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
                                   _object_points(frame, i, seen_masks.get(i, detections[i].mask)),
-                                  pose_trusted=not refines or bool(e.refinement))
+                                  pose_trusted=not refines or bool(e.refinement),
+                                  seen_from=frame.T_world_cam[:3, 3].copy())
     return beliefs, raw, dict(zip(ids, estimates, strict=True))
 
 

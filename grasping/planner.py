@@ -68,9 +68,9 @@ FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 PALM = (np.array([0.0, 0.0, -0.075]), np.array([0.032, 0.105, 0.031]))
 FINGER_HALF = np.array([0.011, 0.006, 0.029])
 FINGER_CENTRE_Z = -0.017
-UNTRUSTED_SEEN_PRIOR = 1.5
-"""Preference of a seen-points grasp of an object whose pose is not trusted: above every
-canonical grasp's."""
+UNTRUSTED_SEEN_BONUS = 1.6
+"""Added to a seen-points grasp's prior (0.1-0.4) where the object's pose is not trusted:
+it then ranks above every canonical grasp (prior <= 1.1), whatever the wrist turn (<= 0.2)."""
 FAILED_NEAR_M = 0.02
 FAILED_NEAR_DEG = 30.0
 """A candidate this close (position and closing axis, either way) to a failed grasp of the
@@ -124,6 +124,8 @@ class ObjectBelief:
     """Whether the scene confirmed the pose (the table refinement took it). Where it did not
     (an object tilted against others in a pile, or resting on them), the grasps read off the
     seen points rank above the category's, which the pose places."""
+    seen_from: np.ndarray | None = None
+    """(3,) world position of the camera the points were observed from."""
     failed_grasps: tuple[np.ndarray, ...] = ()
     """(4, 4) TCP poses already tried on this object that failed: not planned again."""
 
@@ -274,10 +276,10 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
         else:
             pose = T @ g.T_obj_tcp
         poses.append((g.name, pose, g.width, g.prior))
-    for name, pose, prior in seen_top_grasps(target.points_world):
+    for name, pose, prior in seen_top_grasps(target.points_world, target.seen_from):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
         poses.append((name, pose, GRIPPER_OPENING_M,
-                      prior if target.pose_trusted else UNTRUSTED_SEEN_PRIOR))
+                      prior if target.pose_trusted else prior + UNTRUSTED_SEEN_BONUS))
     out = []
     for name, pose, feature_width, prior in poses:
         if _repeats_a_failure(pose, target.failed_grasps):

@@ -27,14 +27,22 @@ DEPTH_M = 0.02
 """How far below the seen top the TCP goes."""
 MIN_POINTS = 30
 """Fewer observed points than this give no grasp."""
+ALONG_VIEW_PENALTY = 0.3
+"""Prior lost by a grasp closing along the camera's line of sight (x |cos| of the angle):
+the object's far side is hidden there, so the seen width is too small. In pile rounds,
+seen-top grasps closing within 32 deg of the view held 25 of 45 times, those within 30 deg
+of across it 49 of 68 (the true width exceeded the seen one by over 5 mm in 11 of 23 and
+5 of 30 of those measured)."""
 
 
-def seen_top_grasps(points_world: np.ndarray | None, directions: int = 12
-                    ) -> list[tuple[str, np.ndarray, float]]:
+def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | None = None,
+                    directions: int = 12) -> list[tuple[str, np.ndarray, float]]:
     """(name, world TCP pose (4, 4), prior) of top-down grasps over the observed top.
 
     Args:
         points_world: (N, 3) the object's observed points, world frame (z up).
+        seen_from: (3,) the camera position they were seen from; grasps closing across
+            its line of sight rank first (`ALONG_VIEW_PENALTY`).
     """
     if points_world is None or len(points_world) < MIN_POINTS:
         return []
@@ -45,5 +53,13 @@ def seen_top_grasps(points_world: np.ndarray | None, directions: int = 12
     height = top - float(np.percentile(z, 2))
     position = np.array([*centre, top - min(DEPTH_M, 0.5 * height)])
     down = np.array([0.0, 0.0, -1.0])
-    return [(SEEN_TOP, tcp_pose(position, down, [np.cos(a), np.sin(a), 0.0]), SEEN_PRIOR)
-            for a in np.linspace(0, np.pi, directions, endpoint=False)]
+    view = np.zeros(2)
+    if seen_from is not None:
+        view = position[:2] - np.asarray(seen_from, float)[:2]
+        view /= max(float(np.linalg.norm(view)), 1e-9)
+    out = []
+    for a in np.linspace(0, np.pi, directions, endpoint=False):
+        closing = np.array([np.cos(a), np.sin(a)])
+        prior = SEEN_PRIOR - ALONG_VIEW_PENALTY * abs(float(closing @ view))
+        out.append((SEEN_TOP, tcp_pose(position, down, [*closing, 0.0]), prior))
+    return out

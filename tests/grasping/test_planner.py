@@ -12,7 +12,7 @@ from grasping.planner import (
     observed_width,
     pick_order,
 )
-from grasping.seen_grasps import SEEN_TOP
+from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 from scenes.registry import make_instance
 
 HOME = tcp_pose([0.3, 0.0, 0.5], [0, 0, -1], [0, 1, 0])
@@ -118,8 +118,6 @@ def test_grasps_that_would_close_on_nothing_seen_are_dropped():
 
 
 def test_seen_top_grasps_come_down_on_the_top_of_what_is_seen():
-    from grasping.seen_grasps import seen_top_grasps
-
     points = _cylinder_points([0.5, 0.1, 0.0], 0.027, 0.12)
     grasps = seen_top_grasps(points)
     assert len(grasps) == 12
@@ -128,6 +126,20 @@ def test_seen_top_grasps_come_down_on_the_top_of_what_is_seen():
         assert abs(pose[2, 3] - (points[:, 2].max() - 0.02)) < 0.005
         assert abs(pose[:3, 1] @ [0, 0, 1]) < 1e-9  # closing horizontally
     assert seen_top_grasps(points[:10]) == []
+
+
+def test_seen_top_grasps_closing_across_the_line_of_sight_rank_first():
+    # Seen from a camera down the world y axis, an object's far side is hidden along y:
+    # the seen width there is too small to trust. (The home posture closes along y.)
+    points = _cylinder_points([0.5, 0.1, 0.0], 0.03, 0.06)
+    camera = np.array([0.5, -0.6, 0.7])
+    grasps = sorted(seen_top_grasps(points, camera), key=lambda g: -g[2])
+    assert abs(grasps[0][1][:3, 1] @ [1.0, 0.0, 0.0]) > 0.99  # across the view
+    assert abs(grasps[-1][1][:3, 1] @ [0.0, 1.0, 0.0]) > 0.99  # along it, last
+    belief = ObjectBelief(0, "can", upright(0.5, 0.1, 0.0, 0.03), np.array([0.06, 0.06, 0.06]),
+                          points, pose_trusted=False, seen_from=camera)
+    best = candidate_grasps(belief, [], HOME)[0]
+    assert best.source == SEEN_TOP and abs(best.T_world_tcp[:3, 1] @ [1.0, 0.0, 0.0]) > 0.99
 
 
 def test_open_fingers_must_land_beside_the_target_not_on_it():
