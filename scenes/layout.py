@@ -196,11 +196,15 @@ def pack_close(objects: list[tuple[str, int, bool]], rng: np.random.Generator,
                 # Boxes touch where outlines need not (a mug's handle, a lens): slide along
                 # the row to the neighbour laid before, then toward the rows before, until
                 # each gap is as drawn.
+                # Never past the area's near edges: an object at a row's end slides past
+                # the corner of the one before it, and could leave the pick area.
                 if laid:
-                    spot[1] -= _slide(shapes[k], spot, yaws[k], laid, gaps[k], axis=1)
+                    spot[1] -= _slide(shapes[k], spot, yaws[k], laid, gaps[k], axis=1,
+                                      limit=spot[1] + lows[k][1] - y0)
                 if before:
                     spot[0] -= _slide(shapes[k], spot, yaws[k], before, rng.uniform(lo, hi),
-                                      axis=0, clear_of=(laid, lo))
+                                      axis=0, clear_of=(laid, lo),
+                                      limit=spot[0] + lows[k][0] - x0)
                 spots[k] = spot
                 laid.append(placed_footprint(shapes[k], *spot, yaws[k]))
                 y += boxes[k][1]
@@ -213,12 +217,12 @@ def pack_close(objects: list[tuple[str, int, bool]], rng: np.random.Generator,
 
 
 def _slide(shape: np.ndarray, spot: list[float], yaw: float, before: list[np.ndarray],
-           target: float, axis: int, clear_of: tuple[list[np.ndarray], float] = ([], 0.0)
-           ) -> float:
+           target: float, axis: int, clear_of: tuple[list[np.ndarray], float] = ([], 0.0),
+           limit: float = np.inf) -> float:
     """How far (m) to move a footprint toward -``axis`` (0: x, 1: y) for its gap to
     ``before`` to be ``target`` (0 when it is no farther than that already), staying
-    ``clear_of[1]`` from the footprints ``clear_of[0]``: a bisection, the gap shrinks as
-    it moves."""
+    ``clear_of[1]`` from the footprints ``clear_of[0]`` and moving at most ``limit``: a
+    bisection, the gap shrinks as it moves."""
     keep, margin = clear_of
 
     def gap(shift: float) -> float:
@@ -232,7 +236,7 @@ def _slide(shape: np.ndarray, spot: list[float], yaw: float, before: list[np.nda
     start = gap(0.0)
     if start <= target:
         return 0.0
-    near, far = 0.0, start  # moving by the whole gap would touch
+    near, far = 0.0, min(start, max(limit, 0.0))  # moving by the whole gap would touch
     for _ in range(12):
         mid = (near + far) / 2
         near, far = (mid, far) if gap(mid) > target else (near, mid)

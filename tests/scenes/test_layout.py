@@ -69,6 +69,17 @@ def test_packed_objects_stand_upright_within_about_a_centimetre_of_a_neighbour(n
     assert np.mean(gaps <= 0.012) >= 0.9 and np.median(gaps) <= 0.008
 
 
+def test_packed_objects_stay_within_the_packed_area():
+    # Seeds 1 and 11 once slid an object at a row's end past the corner of the one before
+    # it, 14 cm toward the robot and out of the pick area, where no detection is acted on.
+    area = PickArea()
+    (x0, x1), (y0, y1) = area.packed_x_range, area.y_range
+    for seed in range(20):
+        for polygon in _footprints(sample_layout(seed, 5, layout="packed")):
+            assert polygon[:, 0].min() >= x0 - 1e-6 and polygon[:, 0].max() <= x1 + 1e-6
+            assert polygon[:, 1].min() >= y0 - 1e-6 and polygon[:, 1].max() <= y1 + 1e-6
+
+
 def test_a_pile_is_dropped_from_ten_to_thirty_centimetres_in_its_region():
     area = PickArea()
     for seed in range(5):
