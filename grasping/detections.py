@@ -12,11 +12,15 @@ scoring needs to know which simulated object the hand went for, so each
 kept detection is labelled with the object whose renderer mask it overlaps
 most (``unmatched`` when it overlaps none, e.g. the robot; ``duplicate`` for
 a second, lower-scoring detection of an object already detected).
+
+What no detection claims still stands on the table: `unclaimed_points` gives
+the planner the observed points over the pick area that no mask covers (an
+object the detector missed or scored low), so that grasps keep clear of it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -35,6 +39,46 @@ MIN_OVERLAP = 0.3
 """Share of a detection's mask that must cover one object for it to be that object."""
 
 
+UNCLAIMED_MIN_HEIGHT_M = 0.015
+"""Unclaimed points lower than this above the table are the table (its depth noise)."""
+UNCLAIMED_MAX_HEIGHT_M = 0.36
+"""Unclaimed points higher than this are the hand at home (its fingertips at 0.39 m); the
+tallest object standing on the table reaches 0.29 m (a bottle)."""
+CLAIM_GROWTH_PX = 3
+"""Masks claim this many pixels around them too: a mask's edge pixels mix the object's depth
+with what lies behind it, and those mixed returns float in the air beside it."""
+MIN_UNCLAIMED_POINTS = 30
+"""Fewer unclaimed points than this are specks of sensor noise, not an object."""
+
+
+def unclaimed_points(depth: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray,
+                     masks: list[np.ndarray], area: PickArea = PickArea()) -> np.ndarray:
+    """World points (N, 3) over the pick area, above the table top and below the hand at home,
+    that none of ``masks`` (grown by `CLAIM_GROWTH_PX`) claims; (0, 3) when there are fewer
+    than `MIN_UNCLAIMED_POINTS`.
+
+    Args:
+        depth: (H, W) metres; K (3, 3); T_world_cam (4, 4).
+        masks: (H, W) bool masks of every object the scene is known to hold.
+    """
+    from scipy.ndimage import binary_dilation
+
+    claimed = np.zeros(depth.shape, bool)
+    for mask in masks:
+        claimed |= mask
+    if claimed.any():
+        claimed = binary_dilation(claimed, iterations=CLAIM_GROWTH_PX)
+    cam = masked_points(depth, K, ~claimed)
+    world = cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
+    m = WORKSPACE_MARGIN_M
+    x, y, z = world.T
+    keep = ((area.x_range[0] - m <= x) & (x <= area.x_range[1] + m)
+            & (area.y_range[0] - m <= y) & (y <= area.y_range[1] + m)
+            & (UNCLAIMED_MIN_HEIGHT_M < z) & (z <= UNCLAIMED_MAX_HEIGHT_M))
+    world = world[keep]
+    return world if len(world) >= MIN_UNCLAIMED_POINTS else np.zeros((0, 3))
+
+
 @dataclass
 class Rejected:
     """A detection that was not kept, and why."""
@@ -43,6 +87,8 @@ class Rejected:
     score: float
     reason: str
     """"low_score", "off_table", "no_depth", "unmatched" or "duplicate"."""
+    mask: np.ndarray | None = field(default=None, repr=False)
+    """(H, W) the detection's mask."""
 
     def to_json(self) -> dict:
         return {"category": self.category, "score": self.score, "reason": self.reason}
@@ -74,23 +120,23 @@ def assign_detections(detections: list[Detection], depth: np.ndarray, K: np.ndar
     rejected: list[Rejected] = []
     for det in sorted(detections, key=lambda d: -d.score):
         if det.score < min_score:
-            rejected.append(Rejected(det.category, det.score, "low_score"))
+            rejected.append(Rejected(det.category, det.score, "low_score", det.mask))
             continue
         cam = masked_points(depth, K, det.mask)
         if len(cam) == 0:
-            rejected.append(Rejected(det.category, det.score, "no_depth"))
+            rejected.append(Rejected(det.category, det.score, "no_depth", det.mask))
             continue
         if not on_pick_area(cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]):
-            rejected.append(Rejected(det.category, det.score, "off_table"))
+            rejected.append(Rejected(det.category, det.score, "off_table", det.mask))
             continue
         ids, counts = np.unique(instances[det.mask], return_counts=True)
         share = {int(i): c / det.mask.sum() for i, c in zip(ids, counts, strict=True)
                  if int(i) in candidates}
         best = max(share, key=share.get, default=None)
         if best is None or share[best] < MIN_OVERLAP:
-            rejected.append(Rejected(det.category, det.score, "unmatched"))
+            rejected.append(Rejected(det.category, det.score, "unmatched", det.mask))
         elif best in kept:
-            rejected.append(Rejected(det.category, det.score, "duplicate"))
+            rejected.append(Rejected(det.category, det.score, "duplicate", det.mask))
         else:
             kept[best] = det
     return kept, rejected

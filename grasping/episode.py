@@ -36,7 +36,7 @@ import mujoco
 import numpy as np
 
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
-from grasping.detections import assign_detections
+from grasping.detections import assign_detections, unclaimed_points
 from grasping.planner import Grasp, ObjectBelief, PlannerConfig, pick_order, plan
 from grasping.success import HoldMonitor, SuccessConfig, com_height
 from perception.detector import trim_masks
@@ -48,6 +48,8 @@ from sim.world import FLOOR_Z, World
 
 MIN_DETECTION_PX = 32
 """Masks smaller than this are not detections (an object almost entirely hidden)."""
+UNCLAIMED_ID = -1
+"""Object id of the unclaimed points among a target's neighbours (no object has it)."""
 
 
 @dataclass(frozen=True)
@@ -176,6 +178,8 @@ class Episode:
         self.attempted: set[int] = set()
         self.last_frame: Frame | None = None
         self.last_beliefs: dict[int, ObjectBelief] = {}
+        self.last_unclaimed = np.zeros((0, 3))
+        """World points of the last perception that no mask claimed (`neighbours`)."""
         self.last_estimates: dict = {}
         self.last_detections: dict[int, Detection] = {}
         self.last_perception: dict = {}
@@ -202,6 +206,7 @@ class Episode:
         self.last_frame = frame
         ids = [o.id for o in self.world.objects
                if o.id not in self.parked and frame.mask(o.id).sum() >= MIN_DETECTION_PX]
+        claimed = [frame.mask(i) for i in ids]
         if isinstance(self.estimator, OracleEstimator):
             beliefs = self.estimator.beliefs(frame, ids)
             raw = {i: {"category": b.category, "T_world_obj": b.T_world_obj.tolist(),
@@ -221,6 +226,10 @@ class Episode:
                 kept, rejected = assign_detections(found, frame.depth, frame.K,
                                                    frame.T_world_cam, frame.instances,
                                                    candidates)
+                # What the scene is known to hold: the objects and their second finds;
+                # the rest over the table (a low score, a find of no object) is unclaimed.
+                claimed = [d.mask for d in kept.values()] + [r.mask for r in rejected
+                                                             if r.reason == "duplicate"]
                 off_table, for_pose = trim_masks(list(kept.values()), frame.depth, frame.K)
                 dets = dict(zip(kept, for_pose, strict=True))
                 # Neighbours are kept clear of by their whole outline, not the eroded one.
@@ -234,7 +243,18 @@ class Episode:
                 if e["category"] != categories[i]:
                     e["category_mismatch"] = categories[i]  # what the object really is
         self.last_beliefs = beliefs
+        self.last_unclaimed = unclaimed_points(frame.depth, frame.K, frame.T_world_cam, claimed)
         return beliefs, raw
+
+    def neighbours(self, beliefs: dict[int, ObjectBelief], target: ObjectBelief
+                   ) -> list[ObjectBelief]:
+        """What a grasp of ``target`` keeps clear of: the other objects, and the points of the
+        last perception no mask claimed (`UNCLAIMED_ID`: an object the detector missed)."""
+        others = [b for b in beliefs.values() if b.object_id != target.object_id]
+        if len(self.last_unclaimed):
+            others.append(ObjectBelief(UNCLAIMED_ID, "unclaimed", np.eye(4), np.zeros(3),
+                                       self.last_unclaimed))
+        return others
 
     def _unseen_reason(self) -> str:
         """The failure reason of an object that got no estimate to plan from."""
@@ -274,7 +294,7 @@ class Episode:
             return results
         target = remaining[0]
         attempted.add(target.object_id)
-        others = [b for b in beliefs.values() if b.object_id != target.object_id]
+        others = self.neighbours(beliefs, target)
         result = self.pick(target, others, raw.get(target.object_id))
         result.wall_s = time.perf_counter() - start
         result.perception = self.last_perception
@@ -340,7 +360,7 @@ class Episode:
             for target in order:
                 if not confident_only and target.pose_trusted:
                     continue  # all its grasps were planned in the first pass
-                others = [b for b in beliefs.values() if b.object_id != target.object_id]
+                others = self.neighbours(beliefs, target)
                 grasp, _ = plan(target, others, self.world, self.config.planner,
                                 confident_only=confident_only)
                 self.last_grasp = grasp

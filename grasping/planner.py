@@ -18,7 +18,8 @@ T_world_obj, then kept only if
 2. the approach does not come from below (approach z <= `max_approach_up`);
 3. the hand (palm and finger boxes) clears the table and the other objects
    (their observed points, or their estimated boxes when no points are
-   known), at the grasp and along the approach; the palm and the open
+   known; the observed points no mask claims, as one more neighbour), at the
+   grasp and along the approach; the palm and the open
    fingers also clear the target's own observed points (the fingers come
    down beside the feature, not on a lens, a grip or a handle);
 4. IK reaches the pre-grasp and the grasp (mink, kinematics only).

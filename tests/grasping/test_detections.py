@@ -1,6 +1,6 @@
 import numpy as np
 
-from grasping.detections import assign_detections, on_pick_area
+from grasping.detections import assign_detections, on_pick_area, unclaimed_points
 from perception.types import Detection
 
 H, W = 60, 80
@@ -59,3 +59,19 @@ def test_on_pick_area_bounds():
     assert not on_pick_area(np.array([[0.0, 0.0, 0.05]]))   # at the robot's base
     assert not on_pick_area(np.array([[0.5, 0.0, -0.3]]))   # below the table top
     assert not on_pick_area(np.array([[0.5, 0.0, 0.6]]))    # up where the arm is
+
+
+def test_what_no_mask_claims_over_the_table_is_left_for_the_planner_to_avoid():
+    depth, _ = _frame()
+    depth[0:5, 0:5] = 0.5                           # 50 cm up: the hand at home
+    object_0 = _box(10, 20, 10, 20)
+    # Object 1 was missed: its 100 points stand 8 cm above the table, all unclaimed.
+    left = unclaimed_points(depth, K, T_WORLD_CAM, [object_0])
+    assert len(left) == 100 and np.allclose(left[:, 2], 0.08, atol=1e-6)
+    # Claimed (a mask a pixel short of its outline is grown over its edge), nothing is left:
+    # not the table, the hole to the floor, or the hand.
+    assert len(unclaimed_points(depth, K, T_WORLD_CAM, [object_0, _box(31, 39, 41, 49)])) == 0
+    speck = depth.copy()
+    speck[30:40, 40:50] = 1.0
+    speck[30:34, 40:44] = 0.92                      # 16 points: sensor noise, not an object
+    assert len(unclaimed_points(speck, K, T_WORLD_CAM, [object_0])) == 0

@@ -96,6 +96,30 @@ def test_a_detector_that_finds_no_object_ends_the_round_with_the_reason(detector
     assert [r["reason"] for r in results[0].perception["rejected"]] == rejected
 
 
+def test_objects_the_detector_missed_are_left_for_the_planner_to_keep_clear_of():
+    from grasping.episode import UNCLAIMED_ID
+    from grasping.planner import ObjectBelief
+    from perception.baseline import GeometricBaseline
+
+    world = World.from_layout(1, 2, config=WorldConfig(look_seed=1))
+    for detector, missed in ((BlindDetector(), True), (None, False)):  # None: renderer masks
+        episode = Episode(world, GeometricBaseline(), seed=1, detector=detector)
+        beliefs, _ = episode.perceive()
+        points = episode.last_unclaimed
+        episode.close()
+        if not missed:
+            assert len(points) == 0 and len(beliefs) == 2
+            continue
+        assert beliefs == {} and len(points) > 100
+        # Every unclaimed point is on one of the two objects, none on the table or the arm.
+        for p in points:
+            assert min(np.linalg.norm(p - world.T_world_obj(o)[:3, 3]) - o.instance.scale / 2
+                       for o in world.objects) < 0.01
+        probe = ObjectBelief(7, "can", np.eye(4), np.full(3, 0.05))
+        (unclaimed,) = episode.neighbours(beliefs, probe)
+        assert unclaimed.object_id == UNCLAIMED_ID and unclaimed.points_world is points
+
+
 class FixedEstimator:
     """One valid estimate per detection, the identity pose 0.5 m ahead."""
 
