@@ -62,7 +62,7 @@ def scene_graspability(layout: str, n_objects: int, seed: int,
         T_home = home_tcp_pose(world)
         out = []
         for b in beliefs.values():
-            others = [o for o in beliefs.values() if o.object_id != b.object_id]
+            others = episode.neighbours(beliefs, b)
             planner = episode.config.planner
             out.append({"category": b.category, "pose": resting_pose(b.T_world_obj),
                         "alone": bool(candidate_grasps(b, [], T_home, planner)),
