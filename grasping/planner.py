@@ -76,6 +76,8 @@ FAILED_NEAR_M = 0.02
 FAILED_NEAR_DEG = 30.0
 """A candidate this close (position and closing axis, either way) to a failed grasp of the
 same object repeats it."""
+UPSIDE_DOWN_SIN = 0.5
+"""An object whose up axis points down by more than asin(this) = 30 deg is upside down."""
 MIN_SWEEP_POINTS = 8
 """Observed points in the closing sweep needed to measure a width from them."""
 TOP_DOWN_COS = 0.9
@@ -295,13 +297,14 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
 def _upright_frame(target: ObjectBelief) -> tuple[np.ndarray, tuple[str, ...] | None]:
     """The pose to place the category's grasps by, and which grasps (None: all).
 
-    An object whose up axis points below the horizon and whose grasped features look the
-    same turned over (`grasps.TURNED_OVER`: an upside-down mug's handle, a camera on its
-    top) is grasped as the same object standing up: its pose turned by the half turn, and
-    only the grasps that still hold. Its own grasps would all come from below.
+    An object whose up axis points more than 30 deg below the horizon and whose grasped
+    features look the same turned over (`grasps.TURNED_OVER`: an upside-down mug's handle,
+    a camera on its top) is grasped as the same object standing up: its pose turned by the
+    half turn, and only the grasps that still hold. Its own grasps would all come from
+    below. An object lying on its side keeps its own.
     """
     turn = turned_over(target.category)
-    if turn is None or target.T_world_obj[2, 1] >= 0.0:
+    if turn is None or target.T_world_obj[2, 1] >= -UPSIDE_DOWN_SIN:
         return target.T_world_obj, None
     half_turn, kept = turn
     return target.T_world_obj @ half_turn, kept
