@@ -199,7 +199,7 @@ def laptop_lid_grasps(size: np.ndarray, points: np.ndarray | None,
         return []  # closed: a flat slab with no edge the fingers can reach
     if float(table_up[1]) < 0.0:
         # Turned over onto the lid's back, the base stands up instead; pinched by its front
-        # edge, far from the centre of mass, it held 1 time of 12 in five- and ten-object
+        # edge, far from the centre of mass, it held 2 times of 14 in five- and ten-object
         # piles (the oracle's poses among them), where grasps over the seen top held 4 of 6.
         return []
     height = points @ table_up
