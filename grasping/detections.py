@@ -87,7 +87,7 @@ class Rejected:
     score: float
     reason: str
     """"low_score", "off_table", "no_depth", "unmatched" or "duplicate"."""
-    mask: np.ndarray | None = field(default=None, repr=False)
+    mask: np.ndarray | None = field(default=None, repr=False, compare=False)
     """(H, W) the detection's mask."""
 
     def to_json(self) -> dict:
