@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 from benchmarks.flags import (  # noqa: E402
     add_world_and_parallel_flags,
     episode_detector,
+    parse_rows,
     world_and_parallelism,
 )
 from sim.commands.scene import WorldFlags  # noqa: E402
@@ -86,7 +87,7 @@ def main() -> None:
     add_world_and_parallel_flags(parser)
     args = parser.parse_args()
     flags, parallelism, world = world_and_parallelism(args, "benchmarks.clutter")
-    rows = [(r.split(":")[0], int(r.split(":")[1])) for r in args.rows.split(",")]
+    rows = parse_rows(args.rows, "benchmarks.clutter")
     names = args.estimators.split(",")
     seeds = range(args.first_seed, args.first_seed + args.rounds)
     keys = [(layout, n, name, seed) for layout, n in rows for name in names for seed in seeds]

@@ -23,6 +23,8 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from benchmarks.flags import parse_rows  # noqa: E402
+
 MIN_OBJECT_PX = 32
 """Objects smaller than this (pixels) are ignored: the episode's own visibility cut."""
 
@@ -80,9 +82,8 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     detector = InstanceDetector.from_checkpoint(args.detector)
     rows, stats = {}, []
-    for row in args.rows.split(","):
-        layout, n = row.split(":")
-        summary, times = measure(layout, int(n), args.frames, detector)
+    for layout, n in parse_rows(args.rows, "benchmarks.detector"):
+        summary, times = measure(layout, n, args.frames, detector)
         name = f"{layout} (1-{n} objects)"
         rows[name] = summary
         stats.append(f"- {name}: {summary['frames']} frames, {summary['objects']} objects,"

@@ -20,6 +20,21 @@ def add_world_and_parallel_flags(parser: argparse.ArgumentParser) -> None:
                              " renderer (labelled: an easier world)")
 
 
+def parse_rows(text: str, prog: str) -> list[tuple[str, int]]:
+    """``--rows`` ("layout:objects,..." e.g. "packed:5,pile:10") as (layout, count) pairs; a
+    one-line exit naming the bad row otherwise."""
+    from scenes.layout import LAYOUTS, MAX_OBJECTS
+
+    rows = []
+    for row in text.split(","):
+        layout, _, count = row.partition(":")
+        if layout not in LAYOUTS or not count.isdigit() or not 1 <= int(count) <= MAX_OBJECTS:
+            raise SystemExit(f"{prog}: error: --rows entry {row!r} is not layout:objects with a"
+                             f" layout of {', '.join(LAYOUTS)} and 1-{MAX_OBJECTS} objects")
+        rows.append((layout, int(count)))
+    return rows
+
+
 def episode_detector(masks: str, estimator_name: str):
     """The detector an episode perceives with: the shipped one (loaded once a process), or
     None for renderer masks and for the oracle (ground-truth poses need no masks)."""

@@ -28,6 +28,7 @@ from collections import Counter  # noqa: E402
 
 from tqdm import tqdm  # noqa: E402
 
+from benchmarks.flags import parse_rows  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
 
 
@@ -98,7 +99,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=20, help="scenes per row")
     parser.add_argument("--first-seed", type=int, default=0)
     args = parser.parse_args()
-    rows = [(r.split(":")[0], int(r.split(":")[1])) for r in args.rows.split(",")]
+    rows = parse_rows(args.rows, "benchmarks.grasp_ceiling")
     seeds = range(args.first_seed, args.first_seed + args.rounds)
     results = {(layout, n): [scene_graspability(layout, n, seed)
                              for seed in tqdm(seeds, desc=f"{layout} {n}", unit="scene")]
