@@ -9,11 +9,18 @@ closing across it in one of several horizontal directions, with the fingers
 2 cm below the top. The planner runs these through the same width, collision
 and reachability checks as the canonical grasps and ranks them below those
 (`SEEN_PRIOR`), so they matter where the category's grasps find nothing.
+
+The top is read off the object's main surface (`main_surface`): a detector
+mask that spills over its edge onto a taller neighbour brings a patch of the
+neighbour's surface with it, and its top would be the neighbour's.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from grasping.grasps import tcp_pose
 
@@ -33,6 +40,25 @@ the object's far side is hidden there, so the seen width is too small. In pile r
 seen-top grasps closing within 32 deg of the view held 25 of 45 times, those within 30 deg
 of across it 49 of 68 (the true width exceeded the seen one by over 5 mm in 11 of 23 and
 5 of 30 of those measured)."""
+SURFACE_LINK_M = 0.006
+"""Observed points closer than this lie on one surface. In the first frames of 20 packed
+5-object scenes, the largest surface so linked kept 96.7 % of the detector masks' points
+that were the object's and 11 % of the 6,355 that were a neighbour's; in 20 five-object
+piles, 97.3 % and 52 % of 12,130 (objects resting on each other share a surface)."""
+
+
+def main_surface(points: np.ndarray, link_m: float = SURFACE_LINK_M) -> np.ndarray:
+    """The largest set of ``points`` (N, 3) joined by steps shorter than ``link_m``: (M, 3).
+
+    A patch of a neighbour seen through a mask's spill is cut from the object by a depth
+    jump wider than the sensor's point spacing (1-3 mm at the table), so it is a set of
+    its own.
+    """
+    pairs = cKDTree(points).query_pairs(link_m, output_type="ndarray")
+    n = len(points)
+    links = coo_matrix((np.ones(len(pairs), bool), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, label = connected_components(links, directed=False)
+    return points[label == np.bincount(label).argmax()]
 
 
 def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | None = None,
@@ -45,6 +71,9 @@ def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | Non
             its line of sight rank first (`ALONG_VIEW_PENALTY`).
     """
     if points_world is None or len(points_world) < MIN_POINTS:
+        return []
+    points_world = main_surface(points_world)
+    if len(points_world) < MIN_POINTS:
         return []
     z = points_world[:, 2]
     top = float(np.percentile(z, 98))

@@ -14,6 +14,7 @@ from grasping.planner import (
 )
 from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 from scenes.registry import make_instance
+from tests.grasping.shapes import cylinder_points
 
 HOME = tcp_pose([0.3, 0.0, 0.5], [0, 0, -1], [0, 1, 0])
 
@@ -66,19 +67,8 @@ def test_too_wide_features_and_blocked_grasps_are_filtered():
                        for c, R, h in hand_boxes(g.T_world_tcp, g.opening))
 
 
-def _cylinder_points(centre, radius, height, n=4000, seed=0):
-    """(n, 3) points on the side and top of an upright cylinder standing at ``centre``."""
-    rng = np.random.default_rng(seed)
-    phi = rng.uniform(0, 2 * np.pi, n)
-    z = rng.uniform(0, height, n)
-    side = np.stack([radius * np.cos(phi), radius * np.sin(phi), z], axis=1)
-    r = radius * np.sqrt(rng.uniform(0, 1, n))
-    top = np.stack([r * np.cos(phi), r * np.sin(phi), np.full(n, height)], axis=1)
-    return np.concatenate([side, top]) + centre
-
-
 def test_observed_width_is_the_opening_the_points_need():
-    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
     top = tcp_pose([0.5, 0.0, 0.10], [0, 0, -1], [0, 1, 0])
     assert observed_width(top, points) == pytest.approx(0.054, abs=2e-3)
     # 1.5 cm off-centre along the closing axis: one finger must open 1.5 cm further.
@@ -91,7 +81,7 @@ def test_observed_width_is_the_opening_the_points_need():
 
 
 def test_observed_points_overrule_a_too_wide_estimated_size():
-    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
     wide = np.array([0.085, 0.12, 0.085])  # 3 cm too wide: no grasp from the size alone
     assert candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), wide), [],
                             HOME) == []
@@ -105,7 +95,7 @@ def test_observed_points_overrule_a_too_wide_estimated_size():
 
 
 def test_grasps_that_would_close_on_nothing_seen_are_dropped():
-    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
     size = np.array([0.054, 0.12, 0.054])
     assert candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, points),
                             [], HOME)
@@ -117,21 +107,10 @@ def test_grasps_that_would_close_on_nothing_seen_are_dropped():
     assert all(np.linalg.norm(g.T_world_tcp[:2, 3] - [0.5, 0.0]) < 0.01 for g in off)
 
 
-def test_seen_top_grasps_come_down_on_the_top_of_what_is_seen():
-    points = _cylinder_points([0.5, 0.1, 0.0], 0.027, 0.12)
-    grasps = seen_top_grasps(points)
-    assert len(grasps) == 12
-    for _, pose, _ in grasps:
-        np.testing.assert_allclose(pose[:3, 2], [0, 0, -1])  # straight down
-        assert abs(pose[2, 3] - (points[:, 2].max() - 0.02)) < 0.005
-        assert abs(pose[:3, 1] @ [0, 0, 1]) < 1e-9  # closing horizontally
-    assert seen_top_grasps(points[:10]) == []
-
-
 def test_seen_top_grasps_closing_across_the_line_of_sight_rank_first():
     # Seen from a camera down the world y axis, an object's far side is hidden along y:
     # the seen width there is too small to trust. (The home posture closes along y.)
-    points = _cylinder_points([0.5, 0.1, 0.0], 0.03, 0.06)
+    points = cylinder_points([0.5, 0.1, 0.0], 0.03, 0.06)
     camera = np.array([0.5, -0.6, 0.7])
     grasps = sorted(seen_top_grasps(points, camera), key=lambda g: -g[2])
     assert abs(grasps[0][1][:3, 1] @ [1.0, 0.0, 0.0]) > 0.99  # across the view
@@ -143,7 +122,7 @@ def test_seen_top_grasps_closing_across_the_line_of_sight_rank_first():
 
 
 def test_open_fingers_must_land_beside_the_target_not_on_it():
-    can = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    can = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
     size = np.array([0.054, 0.12, 0.054])
     free = candidate_grasps(ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, can),
                             [], HOME)
@@ -195,7 +174,7 @@ def test_top_down_grasps_of_a_tilted_estimate_come_straight_down_over_its_centre
 
 
 def test_top_down_grasps_sink_to_the_seen_top_of_an_estimate_too_tall():
-    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.08)  # an 8 cm can
+    points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.08)  # an 8 cm can
     tall = np.array([0.054, 0.14, 0.054])  # estimated 14 cm: its top 6 cm too high
     can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.07), tall, points)
     tops = [g for g in candidate_grasps(can, [], HOME) if g.source == "top"]
@@ -209,7 +188,7 @@ def test_top_down_grasps_sink_to_the_seen_top_of_an_estimate_too_tall():
 
 
 def test_a_finger_landing_on_the_target_slides_the_grasp_along_its_closing_axis():
-    can = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    can = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
     size = np.array([0.054, 0.12, 0.054])
     # A knob at +y, 5-10 mm into where a finger closing along y lands when centred.
     rng = np.random.default_rng(1)
@@ -226,7 +205,7 @@ def test_a_finger_landing_on_the_target_slides_the_grasp_along_its_closing_axis(
 
 
 def test_an_untrusted_pose_ranks_the_grasps_off_the_seen_points_first():
-    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
     size = np.array([0.054, 0.12, 0.054])
     trusted = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, points)
     assert candidate_grasps(trusted, [], HOME)[0].source == "top"
@@ -240,7 +219,7 @@ def test_an_untrusted_pose_ranks_the_grasps_off_the_seen_points_first():
 
 
 def test_grasps_that_failed_on_an_object_are_not_planned_again():
-    points = _cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
     can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.054, 0.12, 0.054]),
                        points)
     first = candidate_grasps(can, [], HOME)[0]

@@ -1,0 +1,14 @@
+"""Point sets of simple shapes for the grasping tests."""
+
+import numpy as np
+
+
+def cylinder_points(centre, radius, height, n=4000, seed=0):
+    """(n, 3) points on the side and top of an upright cylinder standing at ``centre``."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(0, 2 * np.pi, n)
+    z = rng.uniform(0, height, n)
+    side = np.stack([radius * np.cos(phi), radius * np.sin(phi), z], axis=1)
+    r = radius * np.sqrt(rng.uniform(0, 1, n))
+    top = np.stack([r * np.cos(phi), r * np.sin(phi), np.full(n, height)], axis=1)
+    return np.concatenate([side, top]) + centre
