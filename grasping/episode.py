@@ -129,12 +129,14 @@ def renderer_detections(frame: Frame, ids: list[int], categories: dict[int, str]
 
 
 def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
-                      seen_masks: dict[int, np.ndarray] | None = None
+                      seen_masks: dict[int, np.ndarray] | None = None,
+                      masks_spill: bool = False
                       ) -> tuple[dict[int, ObjectBelief], dict[int, dict], dict]:
     """Beliefs from a pose estimator (camera frame -> world), the estimates as JSON, and the
     `PoseEstimate`s themselves, by object id; each belief's observed points come from
     ``seen_masks[id]`` where given (an outline not trimmed for the estimator), else from its
-    detection's mask."""
+    detection's mask. ``masks_spill``: the masks are a detector's, which may spill onto a
+    neighbour (`ObjectBelief.mask_spills`)."""
     seen_masks = seen_masks or {}
     ids = list(detections)
     estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, list(detections.values()))
@@ -150,7 +152,8 @@ def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
         beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
                                   _object_points(frame, i, seen_masks.get(i, detections[i].mask)),
                                   pose_trusted=not refines or bool(e.refinement),
-                                  seen_from=frame.T_world_cam[:3, 3].copy())
+                                  seen_from=frame.T_world_cam[:3, 3].copy(),
+                                  mask_spills=masks_spill)
     return beliefs, raw, dict(zip(ids, estimates, strict=True))
 
 
@@ -237,8 +240,8 @@ class Episode:
                 self.last_detections = kept  # the viewer shows the detector's own masks
                 self.last_perception = {"masks": "detector", "detections": len(found),
                                         "rejected": [r.to_json() for r in rejected]}
-            beliefs, raw, self.last_estimates = estimated_beliefs(self.estimator, frame, dets,
-                                                                  seen)
+            beliefs, raw, self.last_estimates = estimated_beliefs(
+                self.estimator, frame, dets, seen, masks_spill=self.detector is not None)
             for i, e in raw.items():
                 if e["category"] != categories[i]:
                     e["category_mismatch"] = categories[i]  # what the object really is

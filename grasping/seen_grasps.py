@@ -10,9 +10,11 @@ closing across it in one of several horizontal directions, with the fingers
 and reachability checks as the canonical grasps and ranks them below those
 (`SEEN_PRIOR`), so they matter where the category's grasps find nothing.
 
-The top is read off the object's main surface (`main_surface`): a detector
-mask that spills over its edge onto a taller neighbour brings a patch of the
-neighbour's surface with it, and its top would be the neighbour's.
+From a detector's mask the top is read off the object's main surface
+(`main_surface`): a mask that spills over its edge onto a taller neighbour
+brings a patch of the neighbour's surface with it, whose top would win. (An
+exact mask keeps every part: one the object's own, an inner wall or a piece
+cut off by an occluder, is as much its top.)
 """
 
 from __future__ import annotations
@@ -62,19 +64,23 @@ def main_surface(points: np.ndarray, link_m: float = SURFACE_LINK_M) -> np.ndarr
 
 
 def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | None = None,
-                    directions: int = 12) -> list[tuple[str, np.ndarray, float]]:
+                    directions: int = 12, main_surface_only: bool = False
+                    ) -> list[tuple[str, np.ndarray, float]]:
     """(name, world TCP pose (4, 4), prior) of top-down grasps over the observed top.
 
     Args:
         points_world: (N, 3) the object's observed points, world frame (z up).
         seen_from: (3,) the camera position they were seen from; grasps closing across
             its line of sight rank first (`ALONG_VIEW_PENALTY`).
+        main_surface_only: read the top off `main_surface` (the points come from a mask
+            that may spill onto a neighbour).
     """
     if points_world is None or len(points_world) < MIN_POINTS:
         return []
-    points_world = main_surface(points_world)
-    if len(points_world) < MIN_POINTS:
-        return []
+    if main_surface_only:
+        points_world = main_surface(points_world)
+        if len(points_world) < MIN_POINTS:
+            return []
     z = points_world[:, 2]
     top = float(np.percentile(z, 98))
     layer = points_world[z > top - TOP_LAYER_M]

@@ -12,3 +12,11 @@ def cylinder_points(centre, radius, height, n=4000, seed=0):
     r = radius * np.sqrt(rng.uniform(0, 1, n))
     top = np.stack([r * np.cos(phi), r * np.sin(phi), np.full(n, height)], axis=1)
     return np.concatenate([side, top]) + centre
+
+
+def spilled_mask_points():
+    """An 8 cm can's points and, 1.5 cm beside it, the top of a taller neighbour's neck
+    (what a mask spilling over the can's outline brings): (N, 3), and the can's share."""
+    can = cylinder_points([0.5, 0.1, 0.0], 0.03, 0.08)
+    neck = cylinder_points([0.557, 0.1, 0.16], 0.012, 0.04, n=300, seed=1)
+    return np.concatenate([can, neck]), len(can)

@@ -142,10 +142,12 @@ def test_a_belief_keeps_the_outline_it_was_seen_with_not_the_trimmed_mask():
     trimmed = np.zeros_like(outline)
     trimmed[14:26, 24:36] = True
     dets = {7: Detection(trimmed, "can", 0.8)}
-    beliefs, raw, _ = estimated_beliefs(FixedEstimator(), frame, dets, {7: outline})
+    beliefs, raw, _ = estimated_beliefs(FixedEstimator(), frame, dets, {7: outline},
+                                        masks_spill=True)
     assert len(beliefs[7].points_world) == outline.sum() and raw[7]["valid"]
+    assert beliefs[7].mask_spills  # a detector's outline: its seen top from its main surface
     beliefs, _, _ = estimated_beliefs(FixedEstimator(), frame, dets)
-    assert len(beliefs[7].points_world) == trimmed.sum()
+    assert len(beliefs[7].points_world) == trimmed.sum() and not beliefs[7].mask_spills
 
 
 class RefiningEstimator(FixedEstimator):

@@ -14,7 +14,7 @@ from grasping.planner import (
 )
 from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 from scenes.registry import make_instance
-from tests.grasping.shapes import cylinder_points
+from tests.grasping.shapes import cylinder_points, spilled_mask_points
 
 HOME = tcp_pose([0.3, 0.0, 0.5], [0, 0, -1], [0, 1, 0])
 
@@ -119,6 +119,14 @@ def test_seen_top_grasps_closing_across_the_line_of_sight_rank_first():
                           points, pose_trusted=False, seen_from=camera)
     best = candidate_grasps(belief, [], HOME)[0]
     assert best.source == SEEN_TOP and abs(best.T_world_tcp[:3, 1] @ [1.0, 0.0, 0.0]) > 0.99
+
+
+def test_a_detector_belief_is_grasped_on_its_own_top_not_on_a_spilled_neighbour():
+    points, _ = spilled_mask_points()
+    can = ObjectBelief(0, "can", upright(0.5, 0.1, 0.0, 0.04), np.array([0.06, 0.08, 0.06]),
+                       points, pose_trusted=False, mask_spills=True)
+    best = candidate_grasps(can, [], HOME)[0]
+    assert best.source == SEEN_TOP and best.T_world_tcp[2, 3] < 0.08
 
 
 def test_open_fingers_must_land_beside_the_target_not_on_it():
