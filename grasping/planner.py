@@ -131,8 +131,8 @@ class ObjectBelief:
     """(3,) world position of the camera the points were observed from."""
     mask_spills: bool = False
     """Whether the points come from a mask that may spill over the object's outline onto a
-    neighbour (the detector's): the seen top is then read off their main surface
-    (`seen_grasps.main_surface`)."""
+    neighbour (the detector's): the seen top is then read off them less the spill
+    (`seen_grasps.spill_free`)."""
     failed_grasps: tuple[np.ndarray, ...] = ()
     """(4, 4) TCP poses already tried on this object that failed: not planned again."""
 
@@ -284,7 +284,7 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
             pose = T @ g.T_obj_tcp
         poses.append((g.name, pose, g.width, g.prior))
     for name, pose, prior in seen_top_grasps(target.points_world, target.seen_from,
-                                             main_surface_only=target.mask_spills):
+                                             drop_spill=target.mask_spills):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
         poses.append((name, pose, GRIPPER_OPENING_M,
                       prior if target.pose_trusted else prior + UNTRUSTED_SEEN_BONUS))

@@ -10,11 +10,10 @@ closing across it in one of several horizontal directions, with the fingers
 and reachability checks as the canonical grasps and ranks them below those
 (`SEEN_PRIOR`), so they matter where the category's grasps find nothing.
 
-From a detector's mask the top is read off the object's main surface
-(`main_surface`): a mask that spills over its edge onto a taller neighbour
-brings a patch of the neighbour's surface with it, whose top would win. (An
-exact mask keeps every part: one the object's own, an inner wall or a piece
-cut off by an occluder, is as much its top.)
+From a detector's mask the top is read off the points less any patch that
+rises above the object's main surface (`spill_free`): a mask that spills
+over its edge onto a taller neighbour brings a patch of the neighbour's
+surface with it, whose top would win. (An exact mask needs no such care.)
 """
 
 from __future__ import annotations
@@ -43,28 +42,38 @@ seen-top grasps closing within 32 deg of the view held 25 of 45 times, those wit
 of across it 49 of 68 (the true width exceeded the seen one by over 5 mm in 11 of 23 and
 5 of 30 of those measured)."""
 SURFACE_LINK_M = 0.006
-"""Observed points closer than this lie on one surface. In the first frames of 20 packed
-5-object scenes, the largest surface so linked kept 96.7 % of the detector masks' points
-that were the object's and 11 % of the 6,355 that were a neighbour's; in 20 five-object
-piles, 97.3 % and 52 % of 12,130 (objects resting on each other share a surface)."""
+"""Observed points closer than this lie on one surface (`spill_free`)."""
+SPILL_RISE_M = 0.01
+"""A patch cut off from the main surface that rises more than this above its top is a
+neighbour's (`spill_free`). In the first frames of 20 packed 5-object scenes, the seen
+top of 6 of 96 detector masks lay over 1 cm from that of the object's own points, of none
+with the patches so dropped (in 20 piles, 4 and 3 of 83)."""
 
 
-def main_surface(points: np.ndarray, link_m: float = SURFACE_LINK_M) -> np.ndarray:
-    """The largest set of ``points`` (N, 3) joined by steps shorter than ``link_m``: (M, 3).
+def spill_free(points: np.ndarray, link_m: float = SURFACE_LINK_M,
+               rise_m: float = SPILL_RISE_M) -> np.ndarray:
+    """``points`` (N, 3), world frame, less the patches that rise above the object's main
+    surface: (M, 3).
 
-    A patch of a neighbour seen through a mask's spill is cut from the object by a depth
-    jump wider than the sensor's point spacing (1-3 mm at the table), so it is a set of
-    its own.
+    The points are split into surfaces joined by steps shorter than ``link_m``; the largest
+    is the object's. A patch of a taller neighbour seen through a mask's spill is cut from
+    it by a depth jump wider than the sensor's point spacing (1-3 mm at the table), and
+    rises above its top. Patches that do not (a vessel's inner wall, beyond a depth jump at
+    the near rim; a piece an occluder cuts off) do not move the top and are kept.
     """
     pairs = cKDTree(points).query_pairs(link_m, output_type="ndarray")
     n = len(points)
     links = coo_matrix((np.ones(len(pairs), bool), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, label = connected_components(links, directed=False)
-    return points[label == np.bincount(label).argmax()]
+    count, label = connected_components(links, directed=False)
+    main = np.bincount(label).argmax()
+    top = float(np.percentile(points[label == main, 2], 98))
+    patch_top = np.full(count, -np.inf)
+    np.maximum.at(patch_top, label, points[:, 2])
+    return points[(label == main) | (patch_top[label] <= top + rise_m)]
 
 
 def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | None = None,
-                    directions: int = 12, main_surface_only: bool = False
+                    directions: int = 12, drop_spill: bool = False
                     ) -> list[tuple[str, np.ndarray, float]]:
     """(name, world TCP pose (4, 4), prior) of top-down grasps over the observed top.
 
@@ -72,13 +81,13 @@ def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | Non
         points_world: (N, 3) the object's observed points, world frame (z up).
         seen_from: (3,) the camera position they were seen from; grasps closing across
             its line of sight rank first (`ALONG_VIEW_PENALTY`).
-        main_surface_only: read the top off `main_surface` (the points come from a mask
-            that may spill onto a neighbour).
+        drop_spill: read the top off `spill_free` points (they come from a mask that may
+            spill onto a neighbour).
     """
     if points_world is None or len(points_world) < MIN_POINTS:
         return []
-    if main_surface_only:
-        points_world = main_surface(points_world)
+    if drop_spill:
+        points_world = spill_free(points_world)
         if len(points_world) < MIN_POINTS:
             return []
     z = points_world[:, 2]

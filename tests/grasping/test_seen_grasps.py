@@ -1,6 +1,6 @@
 import numpy as np
 
-from grasping.seen_grasps import main_surface, seen_top_grasps
+from grasping.seen_grasps import seen_top_grasps, spill_free
 from tests.grasping.shapes import cylinder_points, spilled_mask_points
 
 
@@ -15,18 +15,25 @@ def test_seen_top_grasps_come_down_on_the_top_of_what_is_seen():
     assert seen_top_grasps(points[:10]) == []
 
 
-def test_the_main_surface_leaves_out_a_neighbour_seen_through_a_spilled_mask():
+def test_a_patch_rising_above_the_main_surface_is_spill_and_a_lower_one_is_kept():
     points, n_can = spilled_mask_points()
-    surface = main_surface(points)
-    assert len(surface) == n_can
-    np.testing.assert_array_equal(surface, points[:n_can])
-    assert len(main_surface(points[:n_can])) == n_can  # one surface stays whole
+    np.testing.assert_array_equal(spill_free(points), points[:n_can])
+    assert len(spill_free(points[:n_can])) == n_can  # one surface stays whole
+    # ... even where a thin part of it (here a 4 cm wire off the lid) rises above its top.
+    wire = np.stack([np.full(20, 0.5), np.full(20, 0.1), 0.08 + 0.002 * np.arange(20)], 1)
+    with_wire = np.concatenate([points[:n_can], wire])
+    assert len(spill_free(with_wire)) == len(with_wire)
+    # A piece of the object cut off at a depth jump and no higher than its top (a vessel's
+    # inner wall, a part beyond an occluder) stays: it does not move the top.
+    piece = cylinder_points([0.5, 0.16, 0.02], 0.01, 0.05, n=300, seed=2)
+    parts = np.concatenate([points[:n_can], piece])
+    assert len(spill_free(parts)) == len(parts)
 
 
 def test_seen_top_grasps_come_down_on_the_object_not_on_a_spilled_neighbour():
     points, n_can = spilled_mask_points()
     # Taken as exact (the renderer's mask), the points' top is the neighbour's.
     assert all(pose[2, 3] > 0.15 for _, pose, _ in seen_top_grasps(points))
-    for _, pose, _ in seen_top_grasps(points, main_surface_only=True):
+    for _, pose, _ in seen_top_grasps(points, drop_spill=True):
         assert abs(pose[2, 3] - (0.08 - 0.02)) < 0.005
         assert np.linalg.norm(pose[:2, 3] - [0.5, 0.1]) < 0.01
