@@ -145,7 +145,7 @@ def test_a_belief_keeps_the_outline_it_was_seen_with_not_the_trimmed_mask():
     beliefs, raw, _ = estimated_beliefs(FixedEstimator(), frame, dets, {7: outline},
                                         masks_spill=True)
     assert len(beliefs[7].points_world) == outline.sum() and raw[7]["valid"]
-    assert beliefs[7].mask_spills  # a detector's outline: its seen top from its main surface
+    assert beliefs[7].mask_spills  # a detector's outline: its seen top read without the spill
     beliefs, _, _ = estimated_beliefs(FixedEstimator(), frame, dets)
     assert len(beliefs[7].points_world) == trimmed.sum() and not beliefs[7].mask_spills
 
