@@ -16,7 +16,8 @@ def cylinder_points(centre, radius, height, n=4000, seed=0):
 
 def spilled_mask_points():
     """An 8 cm tall can's points and, 1.5 cm beside it, the top of a taller neighbour's neck
-    (what a mask spilling over the can's outline brings): (N, 3), and the can's share."""
+    (what a mask spilling over the can's outline brings): (N, 3), the can's points first,
+    and how many of them there are."""
     can = cylinder_points([0.5, 0.1, 0.0], 0.03, 0.08)
     neck = cylinder_points([0.557, 0.1, 0.16], 0.012, 0.04, n=300, seed=1)
     return np.concatenate([can, neck]), len(can)
