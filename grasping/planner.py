@@ -70,7 +70,7 @@ PALM = (np.array([0.0, 0.0, -0.075]), np.array([0.032, 0.105, 0.031]))
 FINGER_HALF = np.array([0.011, 0.006, 0.029])
 FINGER_CENTRE_Z = -0.017
 UNTRUSTED_SEEN_BONUS = 1.6
-"""Added to a seen-points grasp's prior (0.1-0.4) where the object's pose is not trusted:
+"""Added to a seen-points grasp's prior (-0.2 to 0.4) where the object's pose is not trusted:
 it then ranks above every canonical grasp (prior <= 1.1), whatever the wrist turn (<= 0.2)."""
 FAILED_NEAR_M = 0.02
 FAILED_NEAR_DEG = 30.0

@@ -29,8 +29,17 @@ SEEN_TOP = "seen-top"
 """The grasps' source name (`planner.Grasp.source`)."""
 SEEN_PRIOR = 0.4
 """Preference of a seen-points grasp: below every canonical grasp's."""
+RIDGE_M = 0.005
+"""The ridge: observed points within this of the highest one; the grasps centre on it."""
 TOP_LAYER_M = 0.03
-"""The top layer: observed points within this of the highest one."""
+"""The top layer: observed points within this of the highest one; grasps centred on it are
+tried after the ridge's (`OFF_RIDGE_PENALTY`)."""
+OFF_RIDGE_PENALTY = 0.3
+"""Prior lost by a grasp centred on the top layer rather than the ridge: on a round top (a
+mug or a can on its side) the layer's middle lies toward the camera, whose side of the
+object it sees more of, and the far finger lands on the hidden far flank. In 20 five-object
+piles, the learned estimator's seen-top grasps centred on the layer held 28 of 34 times
+(all 4 lying mugs missed), centred on the ridge 32 of 33."""
 DEPTH_M = 0.02
 """How far below the seen top the TCP goes."""
 MIN_POINTS = 30
@@ -92,18 +101,22 @@ def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | Non
             return []
     z = points_world[:, 2]
     top = float(np.percentile(z, 98))
-    layer = points_world[z > top - TOP_LAYER_M]
-    centre = np.median(layer[:, :2], axis=0)
     height = top - float(np.percentile(z, 2))
-    position = np.array([*centre, top - min(DEPTH_M, 0.5 * height)])
+    ridge = np.median(points_world[z > top - RIDGE_M, :2], axis=0)
+    layer = np.median(points_world[z > top - TOP_LAYER_M, :2], axis=0)
+    centres = [(ridge, 0.0)]
+    if np.linalg.norm(layer - ridge) > RIDGE_M:
+        centres.append((layer, OFF_RIDGE_PENALTY))
     down = np.array([0.0, 0.0, -1.0])
-    view = np.zeros(2)
-    if seen_from is not None:
-        view = position[:2] - np.asarray(seen_from, float)[:2]
-        view /= max(float(np.linalg.norm(view)), 1e-9)
     out = []
-    for a in np.linspace(0, np.pi, directions, endpoint=False):
-        closing = np.array([np.cos(a), np.sin(a)])
-        prior = SEEN_PRIOR - ALONG_VIEW_PENALTY * abs(float(closing @ view))
-        out.append((SEEN_TOP, tcp_pose(position, down, [*closing, 0.0]), prior))
+    for centre, penalty in centres:
+        position = np.array([*centre, top - min(DEPTH_M, 0.5 * height)])
+        view = np.zeros(2)
+        if seen_from is not None:
+            view = position[:2] - np.asarray(seen_from, float)[:2]
+            view /= max(float(np.linalg.norm(view)), 1e-9)
+        for a in np.linspace(0, np.pi, directions, endpoint=False):
+            closing = np.array([np.cos(a), np.sin(a)])
+            prior = SEEN_PRIOR - penalty - ALONG_VIEW_PENALTY * abs(float(closing @ view))
+            out.append((SEEN_TOP, tcp_pose(position, down, [*closing, 0.0]), prior))
     return out

@@ -46,6 +46,12 @@ network's extent, as for a laptop's hidden base, measured worse on val
 frames: the network's in-plane extents and centre are further off than a cut
 rectangle is.)
 
+A laptop turned over onto its lid's back shows the same L from above as one
+standing on its base, and the network often calls it upright; what tells them
+apart is the part lying flat: a base is 12-20 mm thick, a lid 6-10 mm. A
+laptop whose flat part lies less than ``turned_laptop_m`` above the table is
+left as the network gave it (its lid grasps would pinch the standing base).
+
 An estimate outside these cases is left as the network gave it, and so is
 an upright one with too few depth points to measure and every estimate of
 a frame whose table plane cannot be fitted. So is an object that does not
@@ -107,6 +113,10 @@ class TableRefineConfig:
     open_depth: float = 0.3
     """An open vessel's middle lies this fraction of its height below its top (its inside);
     an upturned one's middle is its top."""
+    turned_laptop_m: float = 0.011
+    """A laptop whose flat part (the median height of its points within 3 cm of its lowest)
+    lies lower than this above the table is a lid, not a base: the laptop lies turned over
+    on its lid's back and is left as the network gave it."""
 
 
 TURN_OVER = np.diag([1.0, -1.0, -1.0])
@@ -277,6 +287,21 @@ def _low_enough_to_lie(points: np.ndarray, plane: TablePlane, diameter: float,
     return float(np.percentile(plane.height(points), 98)) <= (1.0 + margin) * diameter
 
 
+FLAT_PART_M = 0.03
+"""A laptop's flat part: its points within this of its lowest (a standing lid or base
+rises above it)."""
+
+
+def flat_part_height(points: np.ndarray, plane: TablePlane) -> float:
+    """Median height (m) above the table of the flat part of a laptop's (N, 3) ``points``:
+    the top of whichever half, base or lid, lies on the table; inf without points above it."""
+    height = plane.height(points)
+    height = height[height > 0.0]  # mixed pixels on the table or beyond it are not the laptop's
+    if len(height) == 0:
+        return float("inf")
+    return float(np.median(height[height <= np.percentile(height, 1) + FLAT_PART_M]))
+
+
 def cut_by_border(mask: np.ndarray, border_px: int) -> bool:
     """Whether (H, W) ``mask`` reaches within ``border_px`` pixels of the image's edge."""
     b = max(1, border_px)
@@ -304,6 +329,9 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     estimated_upside_down = vessel and 180.0 - tilt <= config.upright_deg
     if (tilt > config.upright_deg and not estimated_upside_down) or len(points) < MIN_POINTS:
         return estimate
+    if (estimate.category == "laptop"
+            and flat_part_height(points, plane) < config.turned_laptop_m):
+        return estimate  # turned over onto its lid's back
     box = footprint(points, plane)
     upside_down = estimated_upside_down
     if vessel:

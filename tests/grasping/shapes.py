@@ -21,3 +21,15 @@ def spilled_mask_points():
     can = cylinder_points([0.5, 0.1, 0.0], 0.03, 0.08)
     neck = cylinder_points([0.557, 0.1, 0.16], 0.012, 0.04, n=300, seed=1)
     return np.concatenate([can, neck]), len(can)
+
+
+def seen_lying_cylinder_points(centre_xy, radius, length, camera, n=6000, seed=0):
+    """(N, 3) points of a cylinder lying on the table (z = 0) along y, as a ``camera`` at (3,)
+    sees them: its side where the surface faces the camera, the far flank hidden."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(0, 2 * np.pi, n)
+    normal = np.stack([np.cos(phi), np.zeros(n), np.sin(phi)], axis=1)
+    points = radius * normal + [centre_xy[0], centre_xy[1], radius]
+    points[:, 1] += rng.uniform(-length / 2, length / 2, n)
+    facing = np.einsum("ij,ij->i", normal, np.asarray(camera, float) - points) > 0
+    return points[facing & (points[:, 2] > 0.002)]

@@ -1,7 +1,7 @@
 import numpy as np
 
 from grasping.seen_grasps import seen_top_grasps, spill_free
-from tests.grasping.shapes import cylinder_points, spilled_mask_points
+from tests.grasping.shapes import cylinder_points, seen_lying_cylinder_points, spilled_mask_points
 
 
 def test_seen_top_grasps_come_down_on_the_top_of_what_is_seen():
@@ -37,3 +37,15 @@ def test_seen_top_grasps_come_down_on_the_object_not_on_a_spilled_neighbour():
     for _, pose, _ in seen_top_grasps(points, drop_spill=True):
         assert abs(pose[2, 3] - (0.08 - 0.02)) < 0.005
         assert np.linalg.norm(pose[:2, 3] - [0.5, 0.1]) < 0.01
+
+
+def test_seen_top_grasps_centre_on_the_ridge_of_a_round_top_not_toward_the_camera():
+    # A mug-wide cylinder on its side, seen from the side of -x: more of its near flank is in
+    # view than of its far one, so the middle of its top layer lies toward the camera.
+    points = seen_lying_cylinder_points([0.5, 0.0], 0.042, 0.1, camera=[0.0, 0.0, 0.6])
+    grasps = seen_top_grasps(points)
+    ridge, layer = grasps[:12], grasps[12:]
+    assert all(abs(pose[0, 3] - 0.5) < 0.004 for _, pose, _ in ridge)
+    # The layer-centred grasps are still offered, after every ridge-centred one.
+    assert len(layer) == 12 and all(pose[0, 3] < 0.5 - 0.005 for _, pose, _ in layer)
+    assert max(prior for *_, prior in layer) <= min(prior for *_, prior in ridge)

@@ -267,3 +267,30 @@ def test_an_object_resting_on_another_is_not_pulled_down_to_the_table():
     on_table = refine_estimate(PoseEstimate("camera", turn(UP, 5) @ R, t, size, 1.0), hidden,
                                TABLE, CONFIG)
     assert on_table.refinement.startswith("upright")
+
+
+def open_laptop_points(rng, flat_top_m, size=np.array([0.32, 0.2, 0.22])):
+    """(R, t, size, points) of an open laptop standing upright: its flat half's top
+    ``flat_top_m`` above the table, the other half standing at its back edge (-z)."""
+    R, t = resting_box(10, size, table_centre())
+    flat = rng.uniform(-0.5, 0.5, (2000, 3)) * size
+    flat[:, 1] = flat_top_m - size[1] / 2
+    standing = rng.uniform(-0.5, 0.5, (2000, 3)) * size
+    standing[:, 1] = rng.uniform(flat_top_m, size[1], 2000) - size[1] / 2
+    standing[:, 2] = -size[2] / 2
+    return R, t, size, np.concatenate([flat, standing]) @ R.T + t
+
+
+@pytest.mark.parametrize("flat_top_m, turned_over", [(0.016, False), (0.008, True)])
+def test_a_laptop_lying_on_its_lid_is_told_from_one_on_its_base_by_the_flat_half(
+        flat_top_m, turned_over):
+    # From above both show a flat half and a standing one; a base is 12-20 mm thick, a lid
+    # 6-10 mm. Turned over onto its lid, its upright grasps would pinch the standing base.
+    R, t, size, points = open_laptop_points(np.random.default_rng(11), flat_top_m)
+    net = PoseEstimate("laptop", turn(UP, 6) @ R, t, size, 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    if turned_over:
+        assert out.refinement == "" and out is net
+    else:
+        assert out.refinement.startswith("upright")
+        assert rotation_error_deg(out.R, R, symmetric=False) < 1.0
