@@ -39,7 +39,8 @@ OFF_RIDGE_PENALTY = 0.3
 mug or a can on its side) the layer's middle lies toward the camera, whose side of the
 object it sees more of, and the far finger lands on the hidden far flank. In 20 five-object
 piles, the learned estimator's seen-top grasps centred on the layer held 28 of 34 times
-(all 4 lying mugs missed), centred on the ridge 32 of 33."""
+(all 4 lying mugs missed), centred on the ridge 32 of 33, on the ridge with the layer as a
+fallback 42 of 45 (more objects get a grasp: DR 72 -> 80 %)."""
 DEPTH_M = 0.02
 """How far below the seen top the TCP goes."""
 MIN_POINTS = 30
