@@ -357,9 +357,11 @@ class Episode:
     def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict
                          ) -> PickResult | None:
         """Plans the objects in ``order`` and executes the first grasp found; None when no
-        object has one. Grasps placed by a pose the scene did not confirm come last, after
-        every object's confident ones (`planner.is_confident`)."""
-        for confident_only in (True, False):
+        object has one. Only confident grasps count (`planner.is_confident`); with
+        `PlannerConfig.unconfirmed_poses`, those placed by a pose the scene did not confirm
+        come last, after every object's confident ones."""
+        passes = (True, False) if self.config.planner.unconfirmed_poses else (True,)
+        for confident_only in passes:
             for target in order:
                 if not confident_only and target.pose_trusted:
                     continue  # all its grasps were planned in the first pass

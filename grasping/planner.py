@@ -43,9 +43,10 @@ an IK local minimum at a joint limit in the measurements.
 Where the scene did not confirm the pose (`ObjectBelief.pose_trusted`: the
 table refinement left the network's estimate alone, as for an object tilted
 against others in a pile), the top-down grasps over the seen points rank above
-the category's, and only they count as confident (`is_confident`; the clearing
-round tries the others last): in piles 10 deg 5 cm holds for about a third of
-the objects, and a wrong pose puts a rim or body grasp beside the object.
+the category's, and only they count as confident (`is_confident`; a clearing
+round tries no other, unless `PlannerConfig.unconfirmed_poses`): in piles
+10 deg 5 cm holds for about a third of the objects, and a wrong pose puts a rim
+or body grasp beside the object.
 Grasps that already failed on an object (`failed_grasps`) are not planned again.
 
 Clutter rule (`pick_order`): objects resting on others first, then the
@@ -111,6 +112,10 @@ class PlannerConfig:
     opening_play_m: float = 0.03
     """Opening beyond the feature width: thin features (rims, handles, lids) get a narrower
     hand, which clears the table and neighbours better."""
+    unconfirmed_poses: bool = False
+    """In a clearing round, also try the grasps a pose the scene did not confirm places
+    (`is_confident`), last, when no object on the table has any other. Off: in 20
+    five-object piles they held 0 of 4 times (2 of 16 before), and the round ends instead."""
 
 
 @dataclass

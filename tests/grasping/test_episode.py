@@ -1,12 +1,14 @@
 """The clearing round (VGN's protocol) and its report."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from grasping.cli import main
-from grasping.episode import Episode, OracleEstimator, estimated_beliefs
+from grasping.episode import Episode, OracleEstimator, PickResult, estimated_beliefs
+from grasping.planner import ObjectBelief, PlannerConfig
 from perception.types import Detection, PoseEstimate
 from sim.render import Frame
 from sim.world import World, WorldConfig
@@ -159,8 +161,6 @@ class RefiningEstimator(FixedEstimator):
         self.refinement, self.table = refinement, TableRefineConfig(enabled=enabled)
 
     def estimate(self, rgb, depth, K, detections):
-        from dataclasses import replace
-
         return [replace(e, refinement=self.refinement)
                 for e in super().estimate(rgb, depth, K, detections)]
 
@@ -177,3 +177,22 @@ def test_a_pose_the_table_refinement_left_alone_is_not_trusted(estimator, truste
     mask[10:30, 20:40] = True
     beliefs, _, _ = estimated_beliefs(estimator, frame, {3: Detection(mask, "bowl", 0.9)})
     assert beliefs[3].pose_trusted is trusted
+
+
+@pytest.mark.slow
+def test_a_clearing_round_tries_no_grasp_only_an_unconfirmed_pose_places():
+    world = World.from_layout(0, 1, categories=("can",), config=WorldConfig(look_seed=0))
+    can = world.objects[0]
+    # No seen points, so no seen-top grasp: every grasp is placed by the pose alone.
+    belief = ObjectBelief(can.id, "can", world.T_world_obj(can), can.instance.size,
+                          pose_trusted=False)
+    episode = Episode(world, OracleEstimator(world))
+    executed = []
+    episode.execute = lambda grasp: executed.append(grasp.source) or PickResult(
+        can.id, "can", True, "")
+    assert episode._first_graspable([belief], {can.id: belief}, {}) is None
+    assert executed == []
+    episode.config = replace(episode.config, planner=PlannerConfig(unconfirmed_poses=True))
+    assert episode._first_graspable([belief], {can.id: belief}, {}).success
+    assert executed and executed[0] in ("top", "side")
+    episode.close()
