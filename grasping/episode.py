@@ -22,9 +22,10 @@ Two ways through a scene:
   is, and a failed object stays and may be tried again (after the others:
   the object that just failed goes to the back of the order), with a grasp
   other than the ones that failed on it. Grasps placed by a pose the scene
-  did not confirm (`ObjectBelief.pose_trusted`), or of an object a grasp
-  already failed on, are tried only when no object has another. Reports
-  GSR (successes / attempts) and DR (objects removed / objects).
+  did not confirm (`ObjectBelief.pose_trusted`), or by the pose of an object
+  a grasp already failed on, are not tried (`PlannerConfig.unconfirmed_poses`:
+  tried last, when no object has another). Reports GSR (successes /
+  attempts) and DR (objects removed / objects).
 """
 
 from __future__ import annotations
