@@ -115,7 +115,8 @@ class PlannerConfig:
     unconfirmed_poses: bool = False
     """In a clearing round, also try the grasps a pose the scene did not confirm places
     (`is_confident`), last, when no object on the table has any other. Off: in 20
-    five-object piles they held 0 of 4 times (2 of 16 before), and the round ends instead."""
+    five-object piles they held 0 of 4 times (2 of 16 in an earlier round, on the renderer's
+    masks), and the round ends instead."""
 
 
 @dataclass

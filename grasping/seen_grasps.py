@@ -6,9 +6,11 @@ camera on its back, a bowl upside down, and their canonical grasps all come
 from below or through the table. What any parallel gripper can still try is
 the top of what it sees: straight down over the highest part of the object,
 closing across it in one of several horizontal directions, with the fingers
-2 cm below the top. The planner runs these through the same width, collision
-and reachability checks as the canonical grasps and ranks them below those
-(`SEEN_PRIOR`), so they matter where the category's grasps find nothing.
+2 cm below the top, centred on the top's ridge (then, ranked below, on the
+middle of its top layer: `OFF_RIDGE_PENALTY`). The planner runs these through
+the same width, collision and reachability checks as the canonical grasps and
+ranks them below those (`SEEN_PRIOR`), so they matter where the category's
+grasps find nothing.
 
 From a detector's mask the top is read off the points less any patch that
 rises above the object's main surface (`spill_free`): a mask that spills
@@ -40,7 +42,7 @@ mug or a can on its side) the layer's middle lies toward the camera, whose side 
 object it sees more of, and the far finger lands on the hidden far flank. In 20 five-object
 piles, the learned estimator's seen-top grasps centred on the layer held 28 of 34 times
 (all 4 lying mugs missed), centred on the ridge 32 of 33, on the ridge with the layer as a
-fallback 42 of 45 (more objects get a grasp: DR 72 -> 80 %)."""
+fallback 42 of 45 (and the rounds' DR read 80 % against the ridge alone's 72 %)."""
 DEPTH_M = 0.02
 """How far below the seen top the TCP goes."""
 MIN_POINTS = 30
