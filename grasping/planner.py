@@ -270,17 +270,20 @@ def _wrist_turn(T_world_tcp: np.ndarray, T_home: np.ndarray) -> float:
 
 
 def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: np.ndarray,
-                     config: PlannerConfig = PlannerConfig()) -> list[Grasp]:
+                     config: PlannerConfig = PlannerConfig(), confident_only: bool = False
+                     ) -> list[Grasp]:
     """World grasps of ``target`` that pass the geometric filters (1-3), best first: the
     category's canonical grasps posed by the estimate, and top-down grasps over the seen
-    top (`grasping.seen_grasps`), ranked below them."""
+    top (`grasping.seen_grasps`), ranked below them; ``confident_only``: none placed by a
+    pose the scene did not confirm (`is_confident`), which are then not even posed."""
     T, kept = _upright_frame(target)
     points = None
     if target.points_world is not None and len(target.points_world):
         points = (target.points_world - T[:3, 3]) @ T[:3, :3]
     poses = []  # (name, world pose, feature width, prior)
     table_up = T[2, :3]  # world +z in the canonical frame
-    for g in canonical_grasps(target.category, target.size, points, table_up):
+    by_pose = target.pose_trusted or not confident_only  # the rule of `is_confident`
+    for g in canonical_grasps(target.category, target.size, points, table_up) if by_pose else []:
         if kept is not None and g.name not in kept:
             continue
         if g.T_obj_tcp[1, 2] < -TOP_DOWN_COS and T[2, 1] > TOP_DOWN_COS:
@@ -411,9 +414,7 @@ def plan(target: ObjectBelief, others: list[ObjectBelief], world,
     from grasping.controller import home_tcp_pose, solve_reachability
 
     T_home = home_tcp_pose(world)
-    candidates = candidate_grasps(target, others, T_home, config)
-    if confident_only:
-        candidates = [g for g in candidates if is_confident(g, target)]
+    candidates = candidate_grasps(target, others, T_home, config, confident_only)
     if not candidates:
         return None, "no_grasp_found"
     for grasp in candidates[:config.max_ik_checks]:
