@@ -21,9 +21,10 @@ Two ways through a scene:
   attempt starts from a fresh render and perception of the scene as it now
   is, and a failed object stays and may be tried again (after the others:
   the object that just failed goes to the back of the order), with a grasp
-  other than the ones that failed on it. Grasps placed by a pose the scene
-  did not confirm (`ObjectBelief.pose_trusted`), or by the pose of an object
-  a grasp already failed on, are not tried (`PlannerConfig.unconfirmed_poses`:
+  other than the ones that failed on it. Grasps placed by the pose of an
+  object a grasp already failed on, or by a pose the scene did not confirm
+  (`ObjectBelief.pose_trusted`), are not tried
+  (`PlannerConfig.retry_confirmed_poses`, `PlannerConfig.unconfirmed_poses`:
   tried last, when no object has another). Reports GSR (successes /
   attempts) and DR (objects removed / objects).
 """
@@ -332,8 +333,9 @@ class Episode:
             start = time.perf_counter()
             beliefs, raw = self.perceive()  # renders only: ``left`` still holds
             # A failed grasp is evidence against the pose it was placed by: the object's
-            # pose is no longer trusted, and the grasps that failed are not repeated.
-            beliefs = {i: replace(b, failed_grasps=tuple(failed_grasps[i]), pose_trusted=False)
+            # pose no longer places confident grasps (`planner.pose_confident`), and the
+            # grasps that failed are not repeated.
+            beliefs = {i: replace(b, failed_grasps=tuple(failed_grasps[i]))
                        if i in failed_grasps else b for i, b in beliefs.items()}
             order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
             if failed_last is not None:  # the object that just failed goes to the back
@@ -358,16 +360,20 @@ class Episode:
     def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict
                          ) -> PickResult | None:
         """Plans the objects in ``order`` and executes the first grasp found; None when no
-        object has one. Only confident grasps count (`planner.is_confident`); with
-        `PlannerConfig.unconfirmed_poses`, those placed by a pose the scene did not confirm
-        come last, after every object's confident ones."""
-        passes = (True, False) if self.config.planner.unconfirmed_poses else (True,)
-        for confident_only in passes:
-            for target in order:
-                if not confident_only and target.pose_trusted:
-                    continue  # all its grasps were planned in the first pass
+        object has one. Confident grasps (`planner.is_confident`) come first, for every
+        object; then, with `PlannerConfig.retry_confirmed_poses`, all the grasps of objects
+        whose pose the scene confirmed but a grasp failed on; then, with
+        `PlannerConfig.unconfirmed_poses`, those of objects whose pose it did not confirm."""
+        planner = self.config.planner
+        passes = [(order, True)]
+        if planner.retry_confirmed_poses:
+            passes.append(([t for t in order if t.pose_trusted and t.failed_grasps], False))
+        if planner.unconfirmed_poses:
+            passes.append(([t for t in order if not t.pose_trusted], False))
+        for targets, confident_only in passes:
+            for target in targets:
                 others = self.neighbours(beliefs, target)
-                grasp, _ = plan(target, others, self.world, self.config.planner,
+                grasp, _ = plan(target, others, self.world, planner,
                                 confident_only=confident_only)
                 self.last_grasp = grasp
                 if self.on_plan is not None:

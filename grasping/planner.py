@@ -22,7 +22,11 @@ T_world_obj, then kept only if
    grasp and along the approach; the palm and the open
    fingers also clear the target's own observed points (the fingers come
    down beside the feature, not on a lens, a grip or a handle);
-4. IK reaches the pre-grasp and the grasp (mink, kinematics only).
+4. IK reaches the pre-grasp and the grasp (mink, kinematics only). Where no
+   candidate is reached, the top-down ones are tried again leaning back toward
+   the robot by 15 and then 30 deg (`_leaned`): a pile scatters some objects to
+   the far edge of the arm's reach, where the wrist above a straight-down grasp
+   lies out of it.
 
 A grasp that fails 1 or 3 (an open finger on the target, or seen points off
 centre needing more than the opening) is slid along its closing axis by 5 or
@@ -44,7 +48,10 @@ Where the scene did not confirm the pose (`ObjectBelief.pose_trusted`: the
 table refinement left the network's estimate alone, as for an object tilted
 against others in a pile), the top-down grasps over the seen points rank above
 the category's, and only they count as confident (`is_confident`; a clearing
-round tries no other, unless `PlannerConfig.unconfirmed_poses`): in piles
+round tries no other, unless `PlannerConfig.unconfirmed_poses`). So it is,
+too, for an object a grasp already failed on (`pose_confident`): a clearing
+round tries its category's grasps no more (`PlannerConfig.retry_confirmed_poses`:
+only when no object has a confident one): in piles
 10 deg 5 cm holds for about a third of the objects, and a wrong pose puts a rim
 or body grasp beside the object.
 Grasps that already failed on an object (`failed_grasps`) are not planned again.
@@ -87,6 +94,9 @@ this close to the table normal, are top-down grasps (levelled, lowered to the se
 CLOSING_SHIFTS_M = (0.0, -0.005, 0.005, -0.01, 0.01)
 """Slides along the closing axis tried, in order, until a grasp fits and is clear (an
 estimate a centimetre off puts a finger on a camera's lens, or a can's axis off centre)."""
+LEAN_DEG = (15.0, 30.0)
+"""Leans back toward the robot (deg) tried, in order, for top-down grasps IK does not reach
+straight down (`_leaned`)."""
 SINK_MIN_M = 0.015
 """A top-down grasp is lowered only where the seen top is this far below the estimated."""
 
@@ -112,6 +122,13 @@ class PlannerConfig:
     opening_play_m: float = 0.03
     """Opening beyond the feature width: thin features (rims, handles, lids) get a narrower
     hand, which clears the table and neighbours better."""
+    retry_confirmed_poses: bool = False
+    """In a clearing round, when no object on the table has a confident grasp, try the
+    category's grasps of an object whose pose the scene confirmed but on which a grasp
+    failed (placed by its fresh estimate, the failed grasps left out) before the round ends.
+    Off: on the clutter benchmark's 5- and 10-object pile rows (the learned estimator) it
+    moved GSR / DR 90.0 / 81.0 -> 89.2 / 83.0 and 72.6 / 45.6 -> 70.7 / 45.6: two objects
+    more for four failed attempts more."""
     unconfirmed_poses: bool = False
     """In a clearing round, also try the grasps a pose the scene did not confirm places
     (`is_confident`), last, when no object on the table has any other. Off: in 20
@@ -282,7 +299,7 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
         points = (target.points_world - T[:3, 3]) @ T[:3, :3]
     poses = []  # (name, world pose, feature width, prior)
     table_up = T[2, :3]  # world +z in the canonical frame
-    by_pose = target.pose_trusted or not confident_only  # the rule of `is_confident`
+    by_pose = pose_confident(target) or not confident_only  # the rule of `is_confident`
     for g in canonical_grasps(target.category, target.size, points, table_up) if by_pose else []:
         if kept is not None and g.name not in kept:
             continue
@@ -296,7 +313,7 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
                                              drop_spill=target.mask_spills):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
         poses.append((name, pose, GRIPPER_OPENING_M,
-                      prior if target.pose_trusted else prior + UNTRUSTED_SEEN_BONUS))
+                      prior if pose_confident(target) else prior + UNTRUSTED_SEEN_BONUS))
     out = []
     for name, pose, feature_width, prior in poses:
         if _repeats_a_failure(pose, target.failed_grasps):
@@ -411,28 +428,71 @@ def plan(target: ObjectBelief, others: list[ObjectBelief], world,
          ) -> tuple[Grasp | None, str]:
     """The best reachable grasp of ``target``, or None with the failure reason;
     ``confident_only``: none placed by a pose the scene did not confirm (`is_confident`)."""
-    from grasping.controller import home_tcp_pose, solve_reachability
+    from grasping.controller import home_tcp_pose
 
     T_home = home_tcp_pose(world)
     candidates = candidate_grasps(target, others, T_home, config, confident_only)
     if not candidates:
         return None, "no_grasp_found"
-    for grasp in candidates[:config.max_ik_checks]:
-        for variant in (grasp, _flipped(grasp)):  # the same grasp for a parallel gripper
+    reached = _first_reachable(candidates[:config.max_ik_checks], world)
+    if reached is None:  # too far to come straight down: lean back toward the robot
+        leaned = [g for deg in LEAN_DEG for grasp in candidates[:config.max_ik_checks]
+                  if (g := _leaned(grasp, deg, target, others, T_home, config)) is not None]
+        reached = _first_reachable(leaned[:config.max_ik_checks], world)
+    return (reached, "") if reached is not None else (None, "ik_failed")
+
+
+def _first_reachable(grasps: list[Grasp], world) -> Grasp | None:
+    """The first of ``grasps`` whose pre-grasp and grasp IK reaches (either way round: the
+    same grasp for a parallel gripper), with its joint configuration; None if none."""
+    from grasping.controller import solve_reachability
+
+    for grasp in grasps:
+        for variant in (grasp, _flipped(grasp)):
             ok_pre, q_pre = solve_reachability(world, variant.T_world_pregrasp)
             if not ok_pre:
                 continue
             ok, q = solve_reachability(world, variant.T_world_tcp, q_start=q_pre)
             if ok:
                 variant.q_grasp = q
-                return variant, ""
-    return None, "ik_failed"
+                return variant
+    return None
+
+
+def _leaned(grasp: Grasp, deg: float, target: ObjectBelief, others: list[ObjectBelief],
+            T_home: np.ndarray, config: PlannerConfig) -> Grasp | None:
+    """A top-down ``grasp`` turned by ``deg`` about its closing axis so that the hand leans
+    back toward the robot base (the world origin), through filters 1-3 again; None when it
+    is not top-down, its closing axis runs within 60 deg of the base's direction (no turn
+    about it brings the wrist closer), it repeats a failed grasp or it fails the filters."""
+    T = grasp.T_world_tcp
+    if T[2, 2] > -TOP_DOWN_COS:
+        return None
+    outward = T[:2, 3] / max(float(np.linalg.norm(T[:2, 3])), 1e-9)
+    swing = float(np.cross(T[:3, 1], T[:3, 2])[:2] @ outward)  # approach's gain per radian
+    if abs(swing) < 0.5:
+        return None
+    pose = T.copy()
+    pose[:3, :3] = Rotation.from_rotvec(np.sign(swing) * np.radians(deg) * T[:3, 1]
+                                        ).as_matrix() @ T[:3, :3]
+    if _repeats_a_failure(pose, target.failed_grasps):
+        return None
+    seen = target.points_world is not None and len(target.points_world) > 0
+    return _filtered(grasp.source, pose, grasp.width, grasp.score, target, others, T_home,
+                     config, seen_required=seen)
+
+
+def pose_confident(target: ObjectBelief) -> bool:
+    """Whether the target's pose places grasps with confidence: the scene confirmed it and no
+    grasp has failed on the object yet (a failure is evidence against the pose)."""
+    return target.pose_trusted and not target.failed_grasps
 
 
 def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:
-    """Whether a grasp stands on something checked: a trusted pose, or the seen points
-    themselves. (In piles, grasps placed by an unconfirmed pose held 2 of 16 times.)"""
-    return target.pose_trusted or grasp.source == SEEN_TOP
+    """Whether a grasp stands on something checked: a confident pose (`pose_confident`), or
+    the seen points themselves. (In piles, grasps placed by an unconfirmed pose held 2 of 16
+    times.)"""
+    return pose_confident(target) or grasp.source == SEEN_TOP
 
 
 def _flipped(grasp: Grasp) -> Grasp:

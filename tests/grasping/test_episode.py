@@ -8,7 +8,7 @@ import pytest
 
 from grasping.cli import main
 from grasping.episode import Episode, OracleEstimator, PickResult, estimated_beliefs
-from grasping.planner import ObjectBelief, PlannerConfig
+from grasping.planner import ObjectBelief, PlannerConfig, _repeats_a_failure, plan
 from perception.types import Detection, PoseEstimate
 from sim.render import Frame
 from sim.world import World, WorldConfig
@@ -195,4 +195,30 @@ def test_a_clearing_round_tries_no_grasp_only_an_unconfirmed_pose_places():
     episode.config = replace(episode.config, planner=PlannerConfig(unconfirmed_poses=True))
     assert episode._first_graspable([belief], {can.id: belief}, {}).success
     assert executed and executed[0] in ("top", "side")
+    episode.close()
+
+
+@pytest.mark.slow
+def test_a_round_told_to_retries_a_confirmed_pose_a_grasp_failed_on_only_when_nothing_else_is():
+    world = World.from_layout(4, 2, categories=("can",), config=WorldConfig(look_seed=4))
+    # No seen points, so no seen-top grasp: every grasp is placed by the pose alone.
+    failed, fresh = (ObjectBelief(o.id, "can", world.T_world_obj(o), o.instance.size)
+                     for o in world.objects)
+    episode = Episode(world, OracleEstimator(world))
+    episode.config = replace(episode.config, planner=PlannerConfig(retry_confirmed_poses=True))
+    first_try, _ = plan(failed, [fresh], world)
+    failed = replace(failed, failed_grasps=(first_try.T_world_tcp,))
+    executed = []
+    episode.execute = lambda grasp: executed.append(grasp) or PickResult(
+        grasp.object_id, "can", True, "")
+    beliefs = {failed.object_id: failed, fresh.object_id: fresh}
+    # The object that failed comes first in the order, the other's confident grasp first.
+    assert episode._first_graspable([failed, fresh], beliefs, {}).object_id == fresh.object_id
+    # Alone, its pose's grasps are retried, other than the one that failed ...
+    assert episode._first_graspable([failed], beliefs, {}).object_id == failed.object_id
+    assert not _repeats_a_failure(executed[-1].T_world_tcp, failed.failed_grasps)
+    # ... where the round is told to (not by default).
+    episode.config = replace(episode.config, planner=PlannerConfig())
+    executed.clear()
+    assert episode._first_graspable([failed], beliefs, {}) is None and executed == []
     episode.close()

@@ -5,12 +5,17 @@ import trimesh
 from grasping.grasps import canonical_grasps, tcp_pose
 from grasping.planner import (
     ObjectBelief,
+    PlannerConfig,
     _boxes_overlap,
+    _first_reachable,
+    _leaned,
     candidate_grasps,
     hand_boxes,
     is_confident,
     observed_width,
     pick_order,
+    plan,
+    pose_confident,
 )
 from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 from scenes.registry import make_instance
@@ -240,6 +245,54 @@ def test_grasps_that_failed_on_an_object_are_not_planned_again():
                      and abs(g.T_world_tcp[:3, 1] @ first.T_world_tcp[:3, 1]) > 0.87)
         assert not (near and same_axes)
 
+
+
+def test_a_failed_grasp_takes_the_confidence_of_the_pose_it_was_placed_by():
+    points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.054, 0.12, 0.054]),
+                       points)
+    first = candidate_grasps(can, [], HOME)[0]
+    assert first.source == "top" and pose_confident(can)
+    can.failed_grasps = (first.T_world_tcp,)
+    ranked = candidate_grasps(can, [], HOME)
+    assert not pose_confident(can) and can.pose_trusted  # the scene's verdict stays
+    assert ranked[0].source == SEEN_TOP
+    assert {g.source for g in ranked if is_confident(g, can)} == {SEEN_TOP}
+    assert {g.source for g in candidate_grasps(can, [], HOME, confident_only=True)} == {SEEN_TOP}
+
+
+def test_a_top_down_grasp_leans_about_its_closing_axis_back_toward_the_robot():
+    can = ObjectBelief(0, "can", upright(0.8, 0.0, 0.0, 0.04), np.array([0.06, 0.08, 0.06]),
+                       cylinder_points([0.8, 0.0, 0.0], 0.03, 0.08))
+    across = [g for g in candidate_grasps(can, [], HOME) if g.source == "top"
+              and abs(g.T_world_tcp[0, 1]) < 0.1]  # closing across the base's direction
+    leaned = _leaned(across[0], 30.0, can, [], HOME, PlannerConfig())
+    approach = leaned.T_world_tcp[:3, 2]
+    assert np.degrees(np.arccos(-approach[2])) == pytest.approx(30.0, abs=0.5)
+    assert approach[0] > 0.45  # the hand comes from the robot's side: the wrist nearer it
+    np.testing.assert_allclose(abs(leaned.T_world_tcp[:3, 1] @ across[0].T_world_tcp[:3, 1]),
+                               1.0, atol=1e-6)  # the same closing line
+    along = [g for g in candidate_grasps(can, [], HOME) if g.source == "top"
+             and abs(g.T_world_tcp[0, 1]) > 0.95]  # closing toward the base: no lean helps
+    assert _leaned(along[0], 30.0, can, [], HOME, PlannerConfig()) is None
+
+
+@pytest.mark.slow
+def test_a_can_beyond_straight_down_reach_is_grasped_leaning_back_toward_the_robot():
+    from grasping.controller import home_tcp_pose
+    from scenes.layout import Placement
+    from sim.world import World
+
+    world = World.build([Placement("can", 11, 0.5, 0.0, 0.0)])
+    home = home_tcp_pose(world)
+    for x, leaning in ((0.7, False), (0.84, True)):
+        can = ObjectBelief(1, "can", upright(x, 0.0, 0.0, 0.04), np.array([0.06, 0.08, 0.06]),
+                           cylinder_points([x, 0.0, 0.0], 0.03, 0.08))
+        straight = _first_reachable(candidate_grasps(can, [], home)[:12], world)
+        grasp, reason = plan(can, [], world)
+        assert reason == "" and grasp.q_grasp is not None
+        assert (straight is None) is leaning
+        assert bool(grasp.T_world_tcp[2, 2] > -0.99) is leaning  # straight down when it reaches
 
 
 def _posed_mesh_points(category: str, T_world_obj: np.ndarray, seed: int = 3):
