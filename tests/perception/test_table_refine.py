@@ -5,7 +5,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from perception.metrics import rotation_error_deg
-from perception.table_refine import TableRefineConfig, cut_by_border, refine_estimate
+from perception.table_refine import (
+    TableRefineConfig,
+    cut_by_border,
+    refine_estimate,
+    top_roundness,
+)
 from perception.types import PoseEstimate, invalid_estimate
 from tests.perception.table_scene import (
     TABLE,
@@ -144,6 +149,27 @@ def test_a_hidden_handle_keeps_the_network_yaw():
     out = refine_estimate(PoseEstimate("mug", net_R, t, size, 1.0), points, TABLE, CONFIG)
     assert out.refinement == "upright"
     assert rotation_error_deg(out.R, net_R, symmetric=False) < 1e-3
+
+
+def test_a_mug_on_its_side_taken_as_upright_is_left_alone():
+    rng = np.random.default_rng(8)
+    radius, length = 0.039, 0.0975  # the middle of the procedural mugs' sizes
+    u, v = in_plane_basis(UP)
+    axial = rng.uniform(-length / 2, length / 2, 3000)
+    phi = rng.uniform(0.0, np.pi, 3000)  # the upper half, which the camera sees
+    centre = table_centre() + radius * UP
+    points = (centre + axial[:, None] * u + radius * (np.cos(phi)[:, None] * v
+                                                      + np.sin(phi)[:, None] * UP))
+    size = np.array([0.11, 0.09, 0.08])
+    R, t = resting_box(30, size, table_centre())
+    net = PoseEstimate("mug", R, t, size, 1.0)
+    assert top_roundness(points, TABLE) < CONFIG.level_top_ratio
+    assert refine_estimate(net, points, TABLE, CONFIG) is net
+    # Cut by the image's edge, its top may be part of a rim: the test is not made.
+    assert refine_estimate(net, points, TABLE, CONFIG, cut=True).refinement != ""
+    # Standing, the same mug's rim shows a ring: refined as before.
+    _, _, _, standing = mug_scene(np.random.default_rng(8))
+    assert top_roundness(standing, TABLE) > 2 * CONFIG.level_top_ratio
 
 
 def bowl_scene(rng, upside_down: bool):
