@@ -48,12 +48,12 @@ Where the scene did not confirm the pose (`ObjectBelief.pose_trusted`: the
 table refinement left the network's estimate alone, as for an object tilted
 against others in a pile), the top-down grasps over the seen points rank above
 the category's, and only they count as confident (`is_confident`; a clearing
-round tries no other, unless `PlannerConfig.unconfirmed_poses`). So it is,
-too, for an object a grasp already failed on (`pose_confident`): a clearing
-round tries its category's grasps no more (`PlannerConfig.retry_confirmed_poses`:
-only when no object has a confident one): in piles
+round tries no other, unless `PlannerConfig.unconfirmed_poses`): in piles
 10 deg 5 cm holds for about a third of the objects, and a wrong pose puts a rim
-or body grasp beside the object.
+or body grasp beside the object. So it is, too, for an object a grasp already
+failed on (`pose_confident`), whose category's grasps a clearing round does
+not try again (`PlannerConfig.retry_confirmed_poses`: only when no object has
+a confident one).
 Grasps that already failed on an object (`failed_grasps`) are not planned again.
 
 Clutter rule (`pick_order`): objects resting on others first, then the
@@ -463,8 +463,9 @@ def _leaned(grasp: Grasp, deg: float, target: ObjectBelief, others: list[ObjectB
             T_home: np.ndarray, config: PlannerConfig) -> Grasp | None:
     """A top-down ``grasp`` turned by ``deg`` about its closing axis so that the hand leans
     back toward the robot base (the world origin), through filters 1-3 again; None when it
-    is not top-down, its closing axis runs within 60 deg of the base's direction (no turn
-    about it brings the wrist closer), it repeats a failed grasp or it fails the filters."""
+    is not top-down, its closing axis runs within 30 deg of the base's direction (a turn
+    about it brings the wrist little closer), it repeats a failed grasp or it fails the
+    filters."""
     T = grasp.T_world_tcp
     if T[2, 2] > -TOP_DOWN_COS:
         return None
