@@ -63,7 +63,9 @@ that is still to be picked.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+from itertools import islice
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -436,13 +438,14 @@ def plan(target: ObjectBelief, others: list[ObjectBelief], world,
         return None, "no_grasp_found"
     reached = _first_reachable(candidates[:config.max_ik_checks], world)
     if reached is None:  # too far to come straight down: lean back toward the robot
-        leaned = [g for deg in LEAN_DEG for grasp in candidates[:config.max_ik_checks]
-                  if (g := _leaned(grasp, deg, target, others, T_home, config)) is not None]
-        reached = _first_reachable(leaned[:config.max_ik_checks], world)
+        # Lazily: a lean is filtered (collision checks) only when IK is to try it.
+        leaned = (g for deg in LEAN_DEG for grasp in candidates[:config.max_ik_checks]
+                  if (g := _leaned(grasp, deg, target, others, T_home, config)) is not None)
+        reached = _first_reachable(islice(leaned, config.max_ik_checks), world)
     return (reached, "") if reached is not None else (None, "ik_failed")
 
 
-def _first_reachable(grasps: list[Grasp], world) -> Grasp | None:
+def _first_reachable(grasps: Iterable[Grasp], world) -> Grasp | None:
     """The first of ``grasps`` whose pre-grasp and grasp IK reaches (either way round: the
     same grasp for a parallel gripper), with its joint configuration; None if none."""
     from grasping.controller import solve_reachability

@@ -279,14 +279,14 @@ def open_side_up(points: np.ndarray, plane: TablePlane, box: Footprint, diameter
     return None
 
 
-TOP_LAYER_M = 0.005
+VESSEL_TOP_M = 0.005
 """A vessel's top: its points within this of the highest (98th percentile). (A mug on its
 side shows a strip of its body this deep about 4 cm wide and as long as the mug is tall.)"""
 
 
 def top_roundness(points: np.ndarray, plane: TablePlane) -> float:
     """How round the top of ``points`` (N, 3) looks from above: the smaller over the larger
-    variance of the top's (`TOP_LAYER_M`) footprint along its principal axes, in [0, 1].
+    variance of the top's (`VESSEL_TOP_M`) footprint along its principal axes, in [0, 1].
 
     A level vessel's top, its rim's ring or its base, spreads in both directions on the
     table (near 1, less where part of it is hidden); the top of a mug on its side or
@@ -294,7 +294,7 @@ def top_roundness(points: np.ndarray, plane: TablePlane) -> float:
     than `MIN_PART_POINTS` top points.
     """
     height = plane.height(points)
-    top = points[height > np.percentile(height, 98) - TOP_LAYER_M]
+    top = points[height > np.percentile(height, 98) - VESSEL_TOP_M]
     if len(top) < MIN_PART_POINTS:
         return 0.0
     flat = top - top.mean(axis=0)
