@@ -5,7 +5,10 @@
 
 Each round (VGN's protocol, `grasping.episode.Episode.clear`) clears one
 scene of test-split instances in the world users see (textured, the sensor
-on): scene seeds 0..R-1 per row, the same scenes for every estimator. GSR =
+on): R built scenes per row, from seed 0 on, the same scenes for every
+estimator. A seed whose scene cannot be built (a pile that rolls an object
+out of the arm's reach) is replaced by the next seed not yet drawn, so every
+row has its R rounds (`rounds_per_row`); the table names the seeds replaced. GSR =
 successes / attempts over all rounds of a row, DR = objects removed /
 objects, averaged over rounds; attempts per round and why rounds stopped are
 printed beside them.
@@ -57,31 +60,84 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
         episode.close()
 
 
-def row_table(results: dict) -> str:
+def row_table(results: dict, unbuilt: dict) -> str:
+    """The Markdown table of `rounds_per_row`'s results: GSR, DR, attempts per round, rounds
+    and why they stopped, with the seeds that could not be built."""
     lines = ["| layout, objects | estimator | GSR % | DR % | attempts / round | rounds |"
              " stopped because |", "|---|---|---|---|---|---|---|"]
-    for (layout, n, name), all_rounds in results.items():
-        rounds = [r for r in all_rounds if not isinstance(r, str)]
-        skipped = len(all_rounds) - len(rounds)
+    for (layout, n, name), seed_rounds in results.items():
+        rounds = [r for _, r in seed_rounds]
+        skipped = unbuilt.get((layout, n), [])
+        not_built = (f"seeds {', '.join(map(str, skipped))} not built"
+                     if skipped else "")
         if not rounds:
-            lines.append(f"| {layout}, {n} | {name} | - | - | - | 0 | {skipped} not built |")
+            lines.append(f"| {layout}, {n} | {name} | - | - | - | 0 | {not_built} |")
             continue
         attempts = sum(len(r.attempts) for r in rounds)
         removed = sum(r.removed for r in rounds)
         gsr = 100 * removed / max(attempts, 1)
         dr = 100 * np.mean([r.dr for r in rounds])
         stops = ", ".join(f"{k} {v}" for k, v in Counter(r.stopped for r in rounds).items())
-        stops += f", {skipped} scenes not built" if skipped else ""
+        stops += f"; {not_built}" if not_built else ""
         lines.append(f"| {layout}, {n} | {name} | {gsr:.1f} | {dr:.1f} |"
                      f" {attempts / len(rounds):.1f} | {len(rounds)} | {stops} |")
     return "\n".join(lines)
+
+
+def rounds_per_row(rows: list[tuple[str, int]], names: list[str], first_seed: int,
+                   rounds: int, run_wave, max_seeds: int | None = None
+                   ) -> tuple[dict, dict, int]:
+    """Clearing rounds until each row has ``rounds`` built scenes.
+
+    ``run_wave(keys)`` runs a list of (layout, objects, estimator, seed) keys and returns
+    their results in order: a `ClearingRound`, or the layout's error (a str) for a scene
+    that cannot be built. A row's unbuilt seed is replaced by its next undrawn seed, in
+    waves, until the row is full or ``max_seeds`` (default 3 x ``rounds``) were drawn.
+
+    Returns:
+        results: (layout, objects, estimator) -> [(seed, ClearingRound)], in seed order;
+        unbuilt: (layout, objects) -> [seed, ...] that could not be built;
+        retries: worker retries over all waves.
+    """
+    max_seeds = 3 * rounds if max_seeds is None else max_seeds
+    results = {(layout, n, name): [] for layout, n in rows for name in names}
+    unbuilt: dict = {row: [] for row in rows}
+    drawn = {row: first_seed + rounds for row in rows}
+    pending = {row: list(range(first_seed, first_seed + rounds)) for row in rows}
+    retries = 0
+    while any(pending.values()):
+        keys = [(layout, n, name, seed) for (layout, n), seeds in pending.items()
+                for name in names for seed in seeds]
+        wave, wave_retries = run_wave(keys)
+        retries += wave_retries
+        failed = {row: set() for row in rows}
+        for (layout, n, name, seed), cleared in zip(keys, wave, strict=True):
+            if isinstance(cleared, str):
+                failed[(layout, n)].add(seed)
+            else:
+                results[(layout, n, name)].append((seed, cleared))
+        pending = {}
+        for row, seeds in failed.items():
+            unbuilt[row] += sorted(seeds)
+            # A scene one estimator built is built for all (the build is the seed's), so
+            # the failed seeds' other rounds, if any, are dropped with them.
+            for name in names:
+                results[row + (name,)] = [(s, r) for s, r in results[row + (name,)]
+                                          if s not in seeds]
+            extra = min(len(seeds), first_seed + max_seeds - drawn[row])
+            pending[row] = list(range(drawn[row], drawn[row] + extra))
+            drawn[row] += extra
+    for key in results:
+        results[key].sort(key=lambda seed_round: seed_round[0])
+    return results, unbuilt, retries
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", default="packed:5,pile:5,pile:10",
                         help="layout:objects, comma-separated")
-    parser.add_argument("--rounds", type=int, default=20, help="scenes (rounds) per row")
+    parser.add_argument("--rounds", type=int, default=20,
+                        help="built scenes (rounds) per row")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--estimators", default="inkl-pose,inkl-pose-network,oracle,geometric")
     add_world_and_parallel_flags(parser)
@@ -89,26 +145,25 @@ def main() -> None:
     flags, parallelism, world = world_and_parallelism(args, "benchmarks.clutter")
     rows = parse_rows(args.rows, "benchmarks.clutter")
     names = args.estimators.split(",")
-    seeds = range(args.first_seed, args.first_seed + args.rounds)
-    keys = [(layout, n, name, seed) for layout, n in rows for name in names for seed in seeds]
+
+    def run_wave(keys):
+        run = run_tasks(clearing_round, [(layout, n, seed, name, flags, args.masks)
+                                         for layout, n, name, seed in keys],
+                        parallelism, desc="clutter", unit="round")
+        return run.results, run.retries
+
     start = time.perf_counter()
-    run = run_tasks(clearing_round, [(layout, n, seed, name, flags, args.masks)
-                                     for layout, n, name, seed in keys],
-                    parallelism, desc="clutter", unit="round")
-    results: dict = {}
-    for (layout, n, name, _), cleared in zip(keys, run.results, strict=True):
-        results.setdefault((layout, n, name), []).append(cleared)
-    reasons = {key: Counter(a.reason for r in rounds if not isinstance(r, str)
-                            for a in r.attempts if not a.success)
+    results, unbuilt, retries = rounds_per_row(rows, names, args.first_seed, args.rounds,
+                                               run_wave)
+    reasons = {key: Counter(a.reason for _, r in rounds for a in r.attempts if not a.success)
                for key, rounds in results.items()}
     print(f"# Clutter benchmark: clearing rounds (test-split instances; {world};"
-          f" seeds {seeds.start}-{seeds.stop - 1}; {time.perf_counter() - start:.0f} s,"
-          f" {run.retries} retried)\n")
-    print(row_table(results))
+          f" {args.rounds} built scenes per row from seed {args.first_seed};"
+          f" {time.perf_counter() - start:.0f} s, {retries} retried)\n")
+    print(row_table(results, unbuilt))
     print("\nFailed attempts by reason:")
     for key, counter in reasons.items():
         print(f"- {key[0]} {key[1]}, {key[2]}: {dict(counter) or 'none'}")
-
 
 if __name__ == "__main__":
     main()

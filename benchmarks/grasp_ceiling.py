@@ -3,8 +3,9 @@
     python -m benchmarks.grasp_ceiling                          # packed 5, pile 5, pile 10
     python -m benchmarks.grasp_ceiling --rows pile:5 --rounds 20
 
-For the clutter benchmark's scenes (the same seeds, test-split instances, the
-world users see), each object as the settled scene leaves it is planned with
+For the clutter benchmark's scenes (the same seeds, unbuilt ones replaced by
+the next as there; test-split instances, the world users see), each object
+as the settled scene leaves it is planned with
 its ground-truth pose and its observed points (the renderer's mask), once
 among its neighbours and once alone (every other object taken away, the
 object where it lies). An object with no collision-free grasp even alone is
@@ -73,7 +74,10 @@ def scene_graspability(layout: str, n_objects: int, seed: int,
         episode.close()
 
 
-def ceiling_table(results: dict) -> str:
+def ceiling_table(results: dict, unbuilt: dict | None = None) -> str:
+    """The Markdown table of the per-scene results of each row; ``unbuilt``: the seeds of
+    each row that could not be built (named beside the scene count)."""
+    unbuilt = unbuilt or {}
     lines = ["| layout, objects | scenes | objects | not seen at first | no grasp even alone |"
              " no grasp among the others | DR ceiling % | no grasp even alone, by category and"
              " pose |", "|---|---|---|---|---|---|---|---|"]
@@ -85,7 +89,10 @@ def ceiling_table(results: dict) -> str:
         blocked = sum(not o["among"] for o in objects)
         which = Counter(f"{o['category']} {o['pose']}" for o in never)
         ceiling = 100 * (1 - len(never) / max(len(everything), 1))
-        lines.append(f"| {layout}, {n} | {len(built)} | {len(everything)} |"
+        skipped = unbuilt.get((layout, n))
+        scene_count = f"{len(built)}" + (f" (seeds {', '.join(map(str, skipped))} not built)"
+                                         if skipped else "")
+        lines.append(f"| {layout}, {n} | {scene_count} | {len(everything)} |"
                      f" {len(everything) - len(objects)} | {len(never)} |"
                      f" {blocked} | {ceiling:.1f} |"
                      f" {', '.join(f'{k} {v}' for k, v in which.most_common()) or '-'} |")
@@ -96,17 +103,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", default="packed:5,pile:5,pile:10",
                         help="layout:objects, comma-separated")
-    parser.add_argument("--rounds", type=int, default=20, help="scenes per row")
+    parser.add_argument("--rounds", type=int, default=20,
+                        help="built scenes per row (a seed that cannot be built is replaced"
+                             " by the next, as in benchmarks.clutter)")
     parser.add_argument("--first-seed", type=int, default=0)
     args = parser.parse_args()
     rows = parse_rows(args.rows, "benchmarks.grasp_ceiling")
-    seeds = range(args.first_seed, args.first_seed + args.rounds)
-    results = {(layout, n): [scene_graspability(layout, n, seed)
-                             for seed in tqdm(seeds, desc=f"{layout} {n}", unit="scene")]
-               for layout, n in rows}
+    results, unbuilt = {}, {}
+    for layout, n in rows:
+        scenes, skipped = [], []
+        seeds = range(args.first_seed, args.first_seed + 3 * args.rounds)
+        bar = tqdm(total=args.rounds, desc=f"{layout} {n}", unit="scene")
+        for seed in seeds:  # the clutter benchmark's scenes: the first R that can be built
+            scene = scene_graspability(layout, n, seed)
+            if isinstance(scene, str):
+                skipped.append(seed)
+                continue
+            scenes.append(scene)
+            bar.update()
+            if len(scenes) == args.rounds:
+                break
+        bar.close()
+        results[(layout, n)], unbuilt[(layout, n)] = scenes, skipped
     print(f"# Grasp ceiling: objects the planner's grasps can take (ground-truth poses,"
-          f" renderer points; textured, sensor noise; seeds {seeds.start}-{seeds.stop - 1})\n")
-    print(ceiling_table(results))
+          f" renderer points; textured, sensor noise; {args.rounds} built scenes per row from"
+          f" seed {args.first_seed})\n")
+    print(ceiling_table(results, unbuilt))
 
 
 if __name__ == "__main__":

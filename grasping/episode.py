@@ -40,6 +40,7 @@ import numpy as np
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
 from grasping.detections import assign_detections, unclaimed_points
 from grasping.planner import Grasp, ObjectBelief, PlannerConfig, pick_order, plan
+from grasping.seen_grasps import SHALLOW_CATEGORIES
 from grasping.success import HoldMonitor, SuccessConfig, com_height
 from perception.detector import trim_masks
 from perception.types import Detection
@@ -178,7 +179,6 @@ class Episode:
         self._since_frame = 0.0
         self.on_tick = on_tick
         self.on_plan = on_plan
-        self.rest_height = {o.id: com_height(world, o) for o in world.objects}
         self.parked: set[int] = set()
         self.attempted: set[int] = set()
         self.last_frame: Frame | None = None
@@ -361,20 +361,27 @@ class Episode:
                          ) -> PickResult | None:
         """Plans the objects in ``order`` and executes the first grasp found; None when no
         object has one. Confident grasps (`planner.is_confident`) come first, for every
-        object; then, with `PlannerConfig.retry_confirmed_poses`, all the grasps of objects
-        whose pose the scene confirmed but a grasp failed on; then, with
-        `PlannerConfig.unconfirmed_poses`, those of objects whose pose it did not confirm."""
+        object; then the shallow seen-top grasps of a camera (`seen_grasps.SHALLOW_DEPTH_M`);
+        then, with `PlannerConfig.retry_confirmed_poses`, all the grasps of objects whose
+        pose the scene confirmed but a grasp failed on; then, with
+        `PlannerConfig.unconfirmed_poses`, those of objects whose pose it did not confirm.
+
+        Shallow grasps come after every other object's: tried first where a camera's other
+        grasps met a neighbour, in 20 five-object piles (the oracle's rounds) they missed
+        twice, on cameras the full-depth ones took later, and one round ended on it."""
         planner = self.config.planner
-        passes = [(order, True)]
+        passes = [(order, True, False),
+                  ([t for t in order if t.category in SHALLOW_CATEGORIES], True, True)]
         if planner.retry_confirmed_poses:
-            passes.append(([t for t in order if t.pose_trusted and t.failed_grasps], False))
+            passes.append(([t for t in order if t.pose_trusted and t.failed_grasps], False,
+                           True))
         if planner.unconfirmed_poses:
-            passes.append(([t for t in order if not t.pose_trusted], False))
-        for targets, confident_only in passes:
+            passes.append(([t for t in order if not t.pose_trusted], False, True))
+        for targets, confident_only, shallow in passes:
             for target in targets:
                 others = self.neighbours(beliefs, target)
                 grasp, _ = plan(target, others, self.world, planner,
-                                confident_only=confident_only)
+                                confident_only=confident_only, shallow=shallow)
                 self.last_grasp = grasp
                 if self.on_plan is not None:
                     self.on_plan(target, others, grasp)
@@ -402,6 +409,10 @@ class Episode:
         """Runs the phases of one grasp and scores it."""
         cfg, ctl = self.config, self.controller
         obj = self.world.objects[grasp.object_id]
+        # Where it rests now, not where the scene began: in a clearing round an object
+        # falls when what it rested on is picked (a lift measured from its first height
+        # would fail it), or is knocked up onto another.
+        rest_height = com_height(self.world, obj)
         others_before = {o.id: self.world.T_world_obj(o)[:3, 3].copy()
                          for o in self.world.objects if o.id != obj.id and o.id not in self.parked}
         ctl.sync()
@@ -417,7 +428,7 @@ class Episode:
                  on_tick=self._tick)
         ctl.close_gripper(grasp.T_world_tcp, start=open_command, on_tick=self._tick)
         closed = float(self.world.model.actuator(ctl.gripper_actuator).ctrlrange[0])
-        monitor = HoldMonitor(self.world, obj, self.rest_height[obj.id], cfg.success)
+        monitor = HoldMonitor(self.world, obj, rest_height, cfg.success)
         dt = cfg.controller.control_dt
 
         def watch():

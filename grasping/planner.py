@@ -19,7 +19,10 @@ T_world_obj, then kept only if
 3. the hand (palm and finger boxes) clears the table and the other objects
    (their observed points, or their estimated boxes when no points are
    known; the observed points no mask claims, as one more neighbour), at the
-   grasp and along the approach; the palm and the open
+   grasp and along the approach. An open finger may press a neighbour aside
+   by a few millimetres (`PlannerConfig.finger_neighbour_margin_m`): objects
+   in a pile touch, and a finger that comes down between two of them pushes
+   them apart. The palm and the open
    fingers also clear the target's own observed points (the fingers come
    down beside the feature, not on a lens, a grip or a handle);
 4. IK reaches the pre-grasp and the grasp (mink, kinematics only). Where no
@@ -71,7 +74,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps, turned_over
-from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
+from grasping.seen_grasps import SEEN_TOP, SHALLOW_CATEGORIES, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 # Hand volumes in the TCP frame (centre, half extents): palm, and one finger
@@ -114,7 +117,13 @@ class PlannerConfig:
     table_clearance_m: float = 0.004
     """Hand-table clearance required at the grasp (m)."""
     object_margin_m: float = 0.005
-    """Inflation of other objects' estimated boxes (m)."""
+    """Inflation of other objects (their observed points or estimated boxes) against the
+    palm (m)."""
+    finger_neighbour_margin_m: float = -0.004
+    """Inflation of other objects against the open fingers (m). Negative: a neighbour's point
+    blocks a finger only that deep inside the finger's box, so a finger may come down pressing
+    a neighbour aside (objects in a pile touch) but not onto its top. In 18 ten-object piles
+    (the oracle's rounds), -4 mm rather than +5 mm moved GSR / DR 80.4 / 50.0 -> 84.3 / 62.8."""
     max_approach_up: float = 0.3
     """Largest upward component of the approach direction."""
     max_ik_checks: int = 12
@@ -289,12 +298,13 @@ def _wrist_turn(T_world_tcp: np.ndarray, T_home: np.ndarray) -> float:
 
 
 def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: np.ndarray,
-                     config: PlannerConfig = PlannerConfig(), confident_only: bool = False
-                     ) -> list[Grasp]:
+                     config: PlannerConfig = PlannerConfig(), confident_only: bool = False,
+                     shallow: bool = True) -> list[Grasp]:
     """World grasps of ``target`` that pass the geometric filters (1-3), best first: the
     category's canonical grasps posed by the estimate, and top-down grasps over the seen
     top (`grasping.seen_grasps`), ranked below them; ``confident_only``: none placed by a
-    pose the scene did not confirm (`is_confident`), which are then not even posed."""
+    pose the scene did not confirm (`is_confident`), which are then not even posed;
+    ``shallow``: the seen-top grasps of `SHALLOW_CATEGORIES` at their shallow depth too."""
     T, kept = _upright_frame(target)
     points = None
     if target.points_world is not None and len(target.points_world):
@@ -312,7 +322,9 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
             pose = T @ g.T_obj_tcp
         poses.append((g.name, pose, g.width, g.prior))
     for name, pose, prior in seen_top_grasps(target.points_world, target.seen_from,
-                                             drop_spill=target.mask_spills):
+                                             drop_spill=target.mask_spills,
+                                             shallow=shallow and target.category
+                                             in SHALLOW_CATEGORIES):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
         poses.append((name, pose, GRIPPER_OPENING_M,
                       prior if pose_confident(target) else prior + UNTRUSTED_SEEN_BONUS))
@@ -402,8 +414,9 @@ def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[
         boxes = hand_boxes(p, opening)
         if s == 0.0 and min(_lowest_z(*b) for b in boxes) < config.table_clearance_m:
             return False
-        margin = config.object_margin_m
-        if any(_hits(box, other, margin) for other in others for box in boxes):
+        if any(_hits(boxes[0], other, config.object_margin_m) for other in others) or any(
+                _hits(box, other, config.finger_neighbour_margin_m)
+                for other in others for box in boxes[1:]):
             return False
         # The palm stays off the target itself, and the open fingers land beside it; a
         # finger that only grazes it (an estimate a few mm off) slides down its side.
@@ -426,14 +439,15 @@ def _hits(box, belief: ObjectBelief, margin: float) -> bool:
 
 
 def plan(target: ObjectBelief, others: list[ObjectBelief], world,
-         config: PlannerConfig = PlannerConfig(), confident_only: bool = False
-         ) -> tuple[Grasp | None, str]:
+         config: PlannerConfig = PlannerConfig(), confident_only: bool = False,
+         shallow: bool = True) -> tuple[Grasp | None, str]:
     """The best reachable grasp of ``target``, or None with the failure reason;
-    ``confident_only``: none placed by a pose the scene did not confirm (`is_confident`)."""
+    ``confident_only``: none placed by a pose the scene did not confirm (`is_confident`);
+    ``shallow``: shallow seen-top grasps allowed (`candidate_grasps`)."""
     from grasping.controller import home_tcp_pose
 
     T_home = home_tcp_pose(world)
-    candidates = candidate_grasps(target, others, T_home, config, confident_only)
+    candidates = candidate_grasps(target, others, T_home, config, confident_only, shallow)
     if not candidates:
         return None, "no_grasp_found"
     reached = _first_reachable(candidates[:config.max_ik_checks], world)

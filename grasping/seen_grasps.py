@@ -7,7 +7,9 @@ from below or through the table. What any parallel gripper can still try is
 the top of what it sees: straight down over the highest part of the object,
 closing across it in one of several horizontal directions, with the fingers
 2 cm below the top, centred on the top's ridge (then, ranked below, on the
-middle of its top layer: `OFF_RIDGE_PENALTY`). The planner runs these through
+middle of its top layer: `OFF_RIDGE_PENALTY`; for a camera, last, 1 cm below
+the top, which takes a short lens standing up off a camera on its back:
+`SHALLOW_DEPTH_M`). The planner runs these through
 the same width, collision and reachability checks as the canonical grasps and
 ranks them below those (`SEEN_PRIOR`), so they matter where the category's
 grasps find nothing.
@@ -19,6 +21,8 @@ surface with it, whose top would win. (An exact mask needs no such care.)
 """
 
 from __future__ import annotations
+
+from itertools import product
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -45,6 +49,17 @@ piles, the learned estimator's seen-top grasps centred on the layer held 28 of 3
 fallback 42 of 45 (and the rounds' DR read 80 % against the ridge alone's 72 %)."""
 DEPTH_M = 0.02
 """How far below the seen top the TCP goes."""
+SHALLOW_DEPTH_M = 0.01
+"""A second depth below the seen top, for a short protrusion on a wide body (a camera on its
+back, its lens up): at `DEPTH_M` the fingers' sweep takes in the body under it, wider than the
+opening."""
+SHALLOW_PENALTY = 1.0
+"""Prior lost by a grasp at `SHALLOW_DEPTH_M`: it ranks below every grasp at the full depth, a
+fallback. Single cameras dropped as a pile (seeds 0-39, ground-truth poses, the pose not
+trusted): shallow grasps held 4 of the 4 that had no grasp at full depth; mugs, 3 of 7 (3
+dropped, 1 missed), hence `SHALLOW_CATEGORIES`."""
+SHALLOW_CATEGORIES = ("camera",)
+"""Categories that are tried at `SHALLOW_DEPTH_M` too."""
 MIN_POINTS = 30
 """Fewer observed points than this give no grasp."""
 ALONG_VIEW_PENALTY = 0.3
@@ -85,7 +100,7 @@ def spill_free(points: np.ndarray, link_m: float = SURFACE_LINK_M,
 
 
 def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | None = None,
-                    directions: int = 12, drop_spill: bool = False
+                    directions: int = 12, drop_spill: bool = False, shallow: bool = False
                     ) -> list[tuple[str, np.ndarray, float]]:
     """(name, world TCP pose (4, 4), prior) of top-down grasps over the observed top.
 
@@ -95,6 +110,7 @@ def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | Non
             its line of sight rank first (`ALONG_VIEW_PENALTY`).
         drop_spill: read the top off `spill_free` points (they come from a mask that may
             spill onto a neighbour).
+        shallow: each grasp at `SHALLOW_DEPTH_M` too, ranked below (`SHALLOW_PENALTY`).
     """
     if points_world is None or len(points_world) < MIN_POINTS:
         return []
@@ -110,10 +126,12 @@ def seen_top_grasps(points_world: np.ndarray | None, seen_from: np.ndarray | Non
     centres = [(ridge, 0.0)]
     if np.linalg.norm(layer - ridge) > RIDGE_M:
         centres.append((layer, OFF_RIDGE_PENALTY))
+    depths = [(DEPTH_M, 0.0)] + [(SHALLOW_DEPTH_M, SHALLOW_PENALTY)] * shallow
     down = np.array([0.0, 0.0, -1.0])
     out = []
-    for centre, penalty in centres:
-        position = np.array([*centre, top - min(DEPTH_M, 0.5 * height)])
+    for (centre, off_ridge), (depth, shallower) in product(centres, depths):
+        penalty = off_ridge + shallower
+        position = np.array([*centre, top - min(depth, 0.5 * height)])
         view = np.zeros(2)
         if seen_from is not None:
             view = position[:2] - np.asarray(seen_from, float)[:2]

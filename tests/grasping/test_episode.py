@@ -3,6 +3,7 @@
 import json
 from dataclasses import replace
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -12,6 +13,7 @@ from grasping.planner import ObjectBelief, PlannerConfig, _repeats_a_failure, pl
 from perception.types import Detection, PoseEstimate
 from sim.render import Frame
 from sim.world import World, WorldConfig
+from tests.grasping.shapes import cylinder_points
 
 
 @pytest.mark.slow
@@ -23,6 +25,20 @@ def test_a_clearing_round_clears_a_pack_with_true_poses():
     assert cleared.stopped == "table clear" and cleared.dr == 1.0
     assert cleared.gsr == cleared.removed / len(cleared.attempts)
     assert episode.on_table() == []
+
+
+@pytest.mark.slow
+def test_a_pick_is_scored_from_where_the_object_rests_at_the_attempt():
+    world = World.from_layout(0, 1, categories=("can",), config=WorldConfig(look_seed=0))
+    can = world.objects[0]
+    world.data.qpos[can.qpos_adr + 2] += 0.08  # held up, as on an object picked since
+    mujoco.mj_forward(world.model, world.data)
+    episode = Episode(world, OracleEstimator(world), seed=0)
+    world.settle()  # ... and fallen back onto the table before the attempt
+    [result] = episode.run(max_picks=1)
+    episode.close()
+    # The 15 cm lift raises it 7 cm above where it began, 15 cm above where it rests.
+    assert result.success, result.reason
 
 
 class ShiftedOracle(OracleEstimator):
@@ -195,6 +211,34 @@ def test_a_clearing_round_tries_no_grasp_only_an_unconfirmed_pose_places():
     episode.config = replace(episode.config, planner=PlannerConfig(unconfirmed_poses=True))
     assert episode._first_graspable([belief], {can.id: belief}, {}).success
     assert executed and executed[0] in ("top", "side")
+    episode.close()
+
+
+@pytest.mark.slow
+def test_a_round_tries_a_cameras_shallow_grasp_only_when_no_object_has_another():
+    world = World.from_layout(0, 1, categories=("can",), config=WorldConfig(look_seed=0))
+    can = world.objects[0]
+    T_can = world.T_world_obj(can)
+    can_belief = ObjectBelief(can.id, "can", T_can, can.instance.size)  # grasps by its pose
+    # A camera on its back 20 cm from the can, whose short lens only a shallow grasp takes
+    # (as in test_planner).
+    x, y = T_can[0, 3], T_can[1, 3] + (0.2 if T_can[1, 3] < 0 else -0.2)
+    rng = np.random.default_rng(0)
+    body = rng.uniform([x - 0.06, y - 0.04, 0.0], [x + 0.06, y + 0.04, 0.04], (3000, 3))
+    lens = cylinder_points([x, y, 0.04], 0.025, 0.025, n=1500)
+    T_camera = np.eye(4)
+    T_camera[:3, 3] = [x, y, 0.033]
+    camera = ObjectBelief(99, "camera", T_camera, np.array([0.12, 0.08, 0.065]),
+                          np.concatenate([body, lens]), pose_trusted=False)
+    episode = Episode(world, OracleEstimator(world))
+    executed = []
+    episode.execute = lambda grasp: executed.append(grasp) or PickResult(
+        grasp.object_id, "", True, "")
+    beliefs = {camera.object_id: camera, can.id: can_belief}
+    episode._first_graspable([camera, can_belief], beliefs, {})
+    assert [g.object_id for g in executed] == [can.id]  # the camera came first in the order
+    episode._first_graspable([camera], {camera.object_id: camera}, {})
+    assert executed[1].object_id == 99 and abs(executed[1].T_world_tcp[2, 3] - 0.055) < 0.003
     episode.close()
 
 

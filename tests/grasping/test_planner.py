@@ -149,6 +149,48 @@ def test_open_fingers_must_land_beside_the_target_not_on_it():
     assert not any(g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99 for g in blocked)
 
 
+def test_a_finger_may_press_a_neighbour_aside_but_not_come_down_into_it():
+    can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.054, 0.12, 0.054]),
+                       cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12))
+
+    def closing_toward(neighbour_from_y, config=PlannerConfig()):
+        """Top grasps closing along y beside a neighbour filling y >= neighbour_from_y."""
+        rng = np.random.default_rng(0)
+        points = rng.uniform([0.49, neighbour_from_y, 0.06], [0.51, 0.10, 0.11], (400, 3))
+        neighbour = ObjectBelief(1, "camera", upright(0.5, 0.07, 0.0, 0.05),
+                                 np.array([0.05, 0.1, 0.05]), points)
+        return [g for g in candidate_grasps(can, [neighbour], HOME, config)
+                if g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99]
+
+    # The open finger spans y 0.040-0.052: a neighbour 3 mm into it is pressed aside...
+    brushed = closing_toward(0.049)
+    assert brushed and abs(brushed[0].T_world_tcp[1, 3]) < 1e-9
+    kept_off = closing_toward(0.049, PlannerConfig(finger_neighbour_margin_m=0.005))
+    assert all(g.T_world_tcp[1, 3] < -0.009 for g in kept_off)  # slid a centimetre away
+    # ...one 4 mm from the can leaves the finger no way down, however it slides.
+    assert closing_toward(0.031) == []
+
+
+def test_a_camera_on_its_back_is_grasped_by_a_short_lens_shallow():
+    rng = np.random.default_rng(0)
+    body = rng.uniform([0.44, -0.04, 0.0], [0.56, 0.04, 0.04], (3000, 3))  # 12 x 8 cm, 4 tall
+    lens = cylinder_points([0.5, 0.0, 0.04], 0.025, 0.025, n=1500)  # its top at 6.5 cm
+    T = np.eye(4)
+    T[:3, 3] = [0.5, 0.0, 0.033]
+
+    def grasps(category):
+        belief = ObjectBelief(0, category, T, np.array([0.12, 0.08, 0.065]),
+                              np.concatenate([body, lens]), pose_trusted=False)
+        return candidate_grasps(belief, [], HOME, confident_only=True)
+
+    # 2 cm down, the fingers' sweep takes in the 8 cm body and the fingers land on it; 1 cm
+    # down they close on the lens alone.
+    shallow = grasps("camera")
+    assert shallow and all(abs(g.T_world_tcp[2, 3] - (0.065 - 0.01)) < 0.003 for g in shallow)
+    assert all(g.width < 0.055 for g in shallow)
+    assert grasps("bottle") == []  # tried at the full depth only
+
+
 def test_nothing_approaches_from_below_the_table():
     can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.04), np.array([0.06, 0.08, 0.06]))
     for g in candidate_grasps(can, [], HOME):
