@@ -123,7 +123,9 @@ class PlannerConfig:
     """Inflation of other objects against the open fingers (m). Negative: a neighbour's point
     blocks a finger only that deep inside the finger's box, so a finger may come down pressing
     a neighbour aside (objects in a pile touch) but not onto its top. In 18 ten-object piles
-    (the oracle's rounds), -4 mm rather than +5 mm moved GSR / DR 80.4 / 50.0 -> 84.3 / 62.8."""
+    (the oracle's rounds, analysis runs before picks were scored from the attempt's rest
+    height), -4 mm rather than +5 mm moved GSR / DR 80.4 / 50.0 -> 84.3 / 62.8; the learned
+    estimator's read 75.4 / 49.4 both ways."""
     max_approach_up: float = 0.3
     """Largest upward component of the approach direction."""
     max_ik_checks: int = 12
