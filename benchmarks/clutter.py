@@ -165,5 +165,6 @@ def main() -> None:
     for key, counter in reasons.items():
         print(f"- {key[0]} {key[1]}, {key[2]}: {dict(counter) or 'none'}")
 
+
 if __name__ == "__main__":
     main()
