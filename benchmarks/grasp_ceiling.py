@@ -29,6 +29,7 @@ from collections import Counter  # noqa: E402
 
 from tqdm import tqdm  # noqa: E402
 
+from benchmarks.clutter import rounds_per_row  # noqa: E402
 from benchmarks.flags import parse_rows  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
 
@@ -109,22 +110,16 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=0)
     args = parser.parse_args()
     rows = parse_rows(args.rows, "benchmarks.grasp_ceiling")
-    results, unbuilt = {}, {}
-    for layout, n in rows:
-        scenes, skipped = [], []
-        seeds = range(args.first_seed, args.first_seed + 3 * args.rounds)
-        bar = tqdm(total=args.rounds, desc=f"{layout} {n}", unit="scene")
-        for seed in seeds:  # the clutter benchmark's scenes: the first R that can be built
-            scene = scene_graspability(layout, n, seed)
-            if isinstance(scene, str):
-                skipped.append(seed)
-                continue
-            scenes.append(scene)
-            bar.update()
-            if len(scenes) == args.rounds:
-                break
-        bar.close()
-        results[(layout, n)], unbuilt[(layout, n)] = scenes, skipped
+
+    def run_wave(keys):
+        return [scene_graspability(layout, n, seed)
+                for layout, n, _, seed in tqdm(keys, desc="ceiling", unit="scene")], 0
+
+    # The clutter benchmark's scenes: the first R seeds of each row that can be built.
+    by_seed, unbuilt, _ = rounds_per_row(rows, ["ceiling"], args.first_seed, args.rounds,
+                                         run_wave)
+    results = {(layout, n): [scene for _, scene in seed_scenes]
+               for (layout, n, _), seed_scenes in by_seed.items()}
     print(f"# Grasp ceiling: objects the planner's grasps can take (ground-truth poses,"
           f" renderer points; textured, sensor noise; {args.rounds} built scenes per row from"
           f" seed {args.first_seed})\n")
