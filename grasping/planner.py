@@ -186,6 +186,9 @@ class Grasp:
     source: str
     """The canonical grasp of the category that produced it."""
     object_id: int
+    prior: float = 0.0
+    """The canonical grasp's own prior, before the pose terms of ``score`` (a lean of the
+    grasp is scored again from it)."""
     q_grasp: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -391,7 +394,7 @@ def _filtered(name: str, pose: np.ndarray, feature_width: float, prior: float,
         score = (prior + 0.3 * float(-pose[2, 2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi
                  - 5.0 * abs(shift))
         return Grasp(shifted, width, config.pre_grasp_offset_m, score, opening, name,
-                     target.object_id)
+                     target.object_id, prior)
     return None
 
 
@@ -498,7 +501,7 @@ def _leaned(grasp: Grasp, deg: float, target: ObjectBelief, others: list[ObjectB
     if _repeats_a_failure(pose, target.failed_grasps):
         return None
     seen = target.points_world is not None and len(target.points_world) > 0
-    return _filtered(grasp.source, pose, grasp.width, grasp.score, target, others, T_home,
+    return _filtered(grasp.source, pose, grasp.width, grasp.prior, target, others, T_home,
                      config, seen_required=seen)
 
 
@@ -517,7 +520,7 @@ def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:
 
 def _flipped(grasp: Grasp) -> Grasp:
     return Grasp(grasp.T_world_tcp @ FLIP, grasp.width, grasp.pre_grasp_offset, grasp.score,
-                 grasp.opening, grasp.source, grasp.object_id)
+                 grasp.opening, grasp.source, grasp.object_id, grasp.prior)
 
 
 ON_TOP_M = 0.02

@@ -22,7 +22,10 @@ pytestmark = pytest.mark.skipif(shutil.which("chromium") is None,
 
 
 def _canvas(page) -> np.ndarray:
-    png = page.locator("canvas").first.screenshot()
+    # Software WebGL draws slowly on a loaded machine (one with most of its CPU stolen by
+    # the host timed out at playwright's default 30 s), and a screenshot waits for the
+    # canvas to hold still across two frames.
+    png = page.locator("canvas").first.screenshot(timeout=120_000)
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.float32)
 
 

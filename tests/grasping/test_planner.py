@@ -314,6 +314,10 @@ def test_a_top_down_grasp_leans_about_its_closing_axis_back_toward_the_robot():
     assert approach[0] > 0.45  # the hand comes from the robot's side: the wrist nearer it
     np.testing.assert_allclose(abs(leaned.T_world_tcp[:3, 1] @ across[0].T_world_tcp[:3, 1]),
                                1.0, atol=1e-6)  # the same closing line
+    # Scored afresh from the canonical prior: leaning costs verticality, never adds a second
+    # copy of the straight grasp's pose terms.
+    assert leaned.prior == across[0].prior
+    assert leaned.score < across[0].score
     along = [g for g in candidate_grasps(can, [], HOME) if g.source == "top"
              and abs(g.T_world_tcp[0, 1]) > 0.95]  # closing toward the base: no lean helps
     assert _leaned(along[0], 30.0, can, [], HOME, PlannerConfig()) is None
