@@ -186,7 +186,7 @@ class Grasp:
     source: str
     """The canonical grasp of the category that produced it."""
     object_id: int
-    prior: float = 0.0
+    prior: float
     """The canonical grasp's own prior, before the pose terms of ``score`` (a lean of the
     grasp is scored again from it)."""
     q_grasp: np.ndarray | None = field(default=None, repr=False)
