@@ -55,12 +55,16 @@ def test_the_network_keeps_the_side_the_footprint_cannot_tell():
     assert rotation_error_deg(out.R, turn(UP, 180) @ R, symmetric=False) < 0.5
 
 
-def test_yaw_beyond_the_gate_and_other_categories_keep_the_network_yaw():
+def test_a_box_whose_footprint_has_no_side_near_its_yaw_is_left_alone():
     R, t, size, points = camera_scene(np.random.default_rng(2))
-    far = turn(UP, 40) @ R  # 40 deg from every side of the rectangle (sides are 90 apart)
-    out = refine_estimate(PoseEstimate("camera", far, t, size, 1.0), points, TABLE, CONFIG)
-    assert out.refinement == "upright"
-    assert rotation_error_deg(out.R, far, symmetric=False) < 1e-3
+    far = turn(UP, 40) @ turn(R[:, 0], 6) @ R  # 40 deg from every side (they are 90 apart)
+    net = PoseEstimate("camera", far, t + 0.01 * UP, size, 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    assert out is net  # not even levelled: the scene did not confirm the pose
+
+
+def test_other_categories_keep_the_network_yaw():
+    R, t, size, points = camera_scene(np.random.default_rng(2))
     bottle = refine_estimate(PoseEstimate("bottle", turn(UP, 9) @ R, t, size, 1.0), points,
                              TABLE, CONFIG)
     assert bottle.refinement == "upright"
@@ -110,6 +114,23 @@ def test_a_bottle_leaning_on_another_keeps_its_tilt():
     lying = refine_estimate(PoseEstimate("bottle", turn(w, 12) @ flat, t_flat, size, 1.0),
                             local @ flat.T + t_flat, TABLE, CONFIG)
     assert lying.refinement == "lying"
+
+
+@pytest.mark.parametrize("seen_height, snapped", [(0.07, False), (0.17, True), (0.26, True)])
+def test_an_upright_estimate_must_stand_about_as_tall_as_the_network_says(seen_height, snapped):
+    # A bottle the network calls upright and 20 cm tall: lying in a pile it shows 7 cm
+    # above the table. 17 and 26 cm are within the network's size error.
+    rng = np.random.default_rng(9)
+    size = np.array([0.07, seen_height, 0.07])
+    R, t = resting_box(0, size, table_centre())
+    points = box_surface_points(R, t, size, rng)
+    net = PoseEstimate("bottle", turn(R[:, 0], 6) @ R, t, np.array([0.07, 0.2, 0.07]), 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    assert (out.refinement == "upright") is snapped
+    if not snapped:
+        assert out is net
+    else:
+        assert out.size[1] == pytest.approx(seen_height, abs=0.003)
 
 
 def test_invalid_estimates_pass_through():
@@ -242,15 +263,17 @@ def test_an_object_cut_by_the_image_edge_keeps_the_network_height_it_cannot_see(
     net = PoseEstimate("bottle", turn(R[:, 0], 6) @ R, t + 0.01 * UP, size * 1.04, 1.0)
     whole = refine_estimate(net, points, TABLE, CONFIG)
     cut = refine_estimate(net, points, TABLE, CONFIG, cut=True)
-    assert cut.refinement == whole.refinement == "upright"
-    # Taken as all there is, the seen part makes the box 12 cm tall; taken as cut, the
-    # network's height stands and the centre sits half of it above the table.
-    assert whole.size[1] == pytest.approx(0.12, abs=0.005)
+    # Taken as all there is, 12 seen cm of a bottle called 21 cm tall is not the upright
+    # bottle it was called; taken as cut, the network's height stands and the centre sits
+    # half of it above the table.
+    assert whole is net
+    assert cut.refinement == "upright"
     assert cut.size[1] == pytest.approx(1.04 * size[1])
     assert TABLE.height(cut.t) == pytest.approx(0.52 * size[1], abs=1e-6)
     # Where the network's box is the lower one, the seen height stands.
     short = replace(net, size=size * 0.5)
-    assert refine_estimate(short, points, TABLE, CONFIG, cut=True).size[1] == whole.size[1]
+    assert refine_estimate(short, points, TABLE, CONFIG, cut=True).size[1] == pytest.approx(
+        0.12, abs=0.005)
 
 
 def test_a_mask_is_cut_when_it_reaches_the_image_edge():
