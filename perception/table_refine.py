@@ -14,10 +14,10 @@ plane (`perception.table`), an estimate is corrected in these cases:
    estimated canonical x, the yaw, the in-plane centre and the x and z
    extents are taken from the rectangle. The network chooses which side
    (the lens side, the hinge); the rectangle only sharpens the choice.
-   Where no side is that near, the box is not where the network put it
-   (in 160 frames of ten-object val piles, 14 cameras and 10 laptops, and in 200
-   spread val frames 4 and 2, none within 10 deg 5 cm), and the estimate
-   is left as the network gave it.
+   Where no side is that near, the box is not where the network put it (in
+   160 frames of ten-object val piles 14 cameras and 10 laptops, in 200
+   spread val frames 4 and 2, none within 10 deg 5 cm), and the estimate is
+   left as the network gave it.
    A laptop seen from behind its lid shows no base: where the rectangle is
    much shorter than the network's extent, the box keeps the network's
    extent, grown from the rectangle toward the network's centre.
@@ -144,9 +144,10 @@ class TableRefineConfig:
     bottle lying in a pile that the network calls upright shows a third of its height. It
     is left as the network gave it. (In 160 frames of ten-object val piles 7 bottles, 2 cans
     and 2 cameras were so, all snapped more than 30 deg off; in 200 spread val frames 2
-    cameras, both as far off. A seen height above the network's is no such sign: the
-    network makes upright bowls short, and tested so, the tilted bowls of piles read 2.2
-    points better on the val frames and 2.2 worse on the test frames.)"""
+    cameras, both as far off. A seen height above the network's is a weaker sign: the
+    network makes upright bowls short, spread val bowls reading up to 1.37 times its
+    height, and a test at 1.4 times moved the val piles' bowls 2.2 points up at 10 deg
+    5 cm and the test piles' not at all; it is not made.)"""
     height_categories: tuple[str, ...] = ("bottle", "can", "camera")
     """Categories whose seen height is tested: those that can lie with their height across
     the table. Not a bowl's: the network often makes a bowl taller than it is (on the test
