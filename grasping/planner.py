@@ -67,7 +67,7 @@ that is still to be picked.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import islice
 
 import numpy as np
@@ -519,8 +519,8 @@ def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:
 
 
 def _flipped(grasp: Grasp) -> Grasp:
-    return Grasp(grasp.T_world_tcp @ FLIP, grasp.width, grasp.pre_grasp_offset, grasp.score,
-                 grasp.opening, grasp.source, grasp.object_id, grasp.prior)
+    """The same grasp turned half about the approach (the fingers swapped), not yet solved."""
+    return replace(grasp, T_world_tcp=grasp.T_world_tcp @ FLIP, q_grasp=None)
 
 
 ON_TOP_M = 0.02
