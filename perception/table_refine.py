@@ -65,6 +65,10 @@ a third of its height above the table. Where the seen height is less than
 the network's over ``seen_height_ratio``, the estimate is left as the
 network gave it (for the categories that can lie so: ``height_categories``).
 
+A bowl called upright that rises higher than three quarters of its width
+leans against another: bowls are wider than tall. It is left as the network
+gave it (``wide_height_ratio``).
+
 An estimate outside these cases is left as the network gave it, and so is
 an upright one with too few depth points to measure and every estimate of
 a frame whose table plane cannot be fitted. So is an object that does not
@@ -154,6 +158,19 @@ class TableRefineConfig:
     piles the test cost 3 bowls of 138), and a bowl does not lie on its side; not a mug's
     (its top is tested for level); not a laptop's, whose height is its lid's angle, which
     the network reads poorly."""
+    wide_categories: tuple[str, ...] = ("bowl",)
+    """Categories wider than tall standing up, whose seen height is tested against their
+    width (`wide_height_ratio`)."""
+    wide_height_ratio: float = 0.75
+    """A bowl taken as upright whose points rise higher above the table than this times its
+    width (`_width`) is tilted against another (the generated bowls are at most 0.67 times
+    as tall as wide): it is left as the network gave it. In 160 frames of ten-object val
+    piles (renderer masks) the upright case levelled 66 bowls: the 40 level ones rose at most
+    0.66 times the network's width, and of the 26 tilted 16-154 deg, all levelled wrongly,
+    the test leaves 13 (every one tilted 40 deg or more; the network was wrong on them too).
+    In 200 spread val frames it leaves 1 of 125 level bowls, right either way, and in 120
+    five-object packed val frames none of 64. Upside-down bowls are not tested: the
+    network's width of one is poor (two levelled right read 0.80 and 0.92 times it)."""
     turned_laptop_m: float = 0.011
     """A laptop whose flat part (the median height of its points within 3 cm of its lowest)
     lies lower than this above the table is a lid, not a base: the laptop lies turned over
@@ -373,6 +390,13 @@ def cut_by_border(mask: np.ndarray, border_px: int) -> bool:
     return bool(mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any())
 
 
+def _width(size: np.ndarray, box: Footprint) -> float:
+    """A round object's width (m): the network's, or its footprint's longer side where that
+    is longer (the network often makes a bowl too narrow; a footprint is cut short where the
+    object is hidden, never made longer)."""
+    return max(float(min(size[0], size[2])), float(max(box.extents)))
+
+
 def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
                     config: TableRefineConfig, cut: bool = False) -> PoseEstimate:
     """One estimate refined against the table; ``points`` (N, 3) are its masked depth points,
@@ -409,6 +433,9 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     if (not cut and estimate.category in config.height_categories
             and box.top * config.seen_height_ratio < estimate.size[1]):
         return estimate  # lying: not the upright it was called
+    if (estimate.category in config.wide_categories and not upside_down
+            and box.top > config.wide_height_ratio * _width(size, box)):
+        return estimate  # tilted against another: it would stand wider than tall
     if upside_down != estimated_upside_down:
         R = R @ TURN_OVER
     size[1] = max(box.top, estimate.size[1]) if cut else box.top

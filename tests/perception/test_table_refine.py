@@ -225,6 +225,23 @@ def test_a_bowl_is_turned_the_way_its_seen_inside_or_base_says(upside_down):
     assert rotation_error_deg(right.R, truth, symmetric=True) < 1.0
 
 
+@pytest.mark.parametrize("tilt_deg, levelled", [(0.0, True), (40.0, False)])
+def test_a_bowl_rising_higher_than_its_width_allows_is_not_levelled(tilt_deg, levelled):
+    # The bowl leans 40 deg against a neighbour, its lowest edge on the table: its rim's
+    # high side rises 13.6 cm, more than three quarters of its 14 cm width. The network
+    # calls it upright, as it often does in a pile.
+    R, t, size, points = bowl_scene(np.random.default_rng(7), upside_down=False)
+    lean = turn(R[:, 0], tilt_deg)
+    points = (points - t) @ lean.T + t
+    corners = np.array([[x, y, z] for x in (-.5, .5) for y in (-.5, .5) for z in (-.5, .5)])
+    points = points - float(np.min(TABLE.height((corners * size) @ (lean @ R).T + t))) * UP
+    net = PoseEstimate("bowl", R, t, size, 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    assert (out.refinement == "upright") is levelled
+    if not levelled:
+        assert out is net
+
+
 def test_too_few_points_to_measure_leave_an_upright_estimate_alone():
     R, t, size, points = camera_scene(np.random.default_rng(6))
     net = PoseEstimate("camera", turn(UP, 9) @ R, t, size, 1.0)
