@@ -11,7 +11,8 @@ the GRASP-NOTES.md measurements (what held each category 5/5):
 - can: top-down across the body; side grasp;
 - bowl: rim pinch, tilted to close along the wall normal (wall slope ~28 deg);
 - mug: rim pinch away from the handle; the handle, top-down; the body when
-  narrow enough;
+  narrow enough; last, the rim pinch approached across the rim, which takes a
+  mug lying on its side (`across_the_rim`);
 - camera: top-down across the body depth, beside the lens (a centred grasp
   hits the lens);
 - laptop: the lid's top edge, or its side edges, closing across the lid (a
@@ -131,6 +132,32 @@ def rim_grasps(rim_radius: float, y_top: float, slope: float, prior: float,
     return out
 
 
+RIM_ACROSS_DEG = (45.0, -45.0, 90.0, -90.0)
+"""Turns (deg) of a mug's rim pinch about its closing axis (`across_the_rim`)."""
+RIM_ACROSS_COS = np.cos(np.radians(45.0))
+"""A mug whose axis lies more than 45 deg from the table's up gets the pinches across its rim
+(standing, its rim pinches from above take it, and the extra candidates would quadruple the
+time spent filtering the grasps of one whose rim a neighbour blocks)."""
+RIM_ACROSS_PRIOR = 0.1
+"""Below every other grasp of a mug, the seen-top grasps' included: single mugs dropped as a
+pile (seeds 0-39, ground-truth poses), 26 lying on their side, were picked 9 times before and
+16 times with these (7 of their 10 attempts held); ranked first (prior 0.6), they were tried
+before the body grasps that held narrow mugs and missed 4 of those."""
+
+
+def across_the_rim(grasp: CanonicalGrasp, deg: float) -> CanonicalGrasp:
+    """A rim pinch approached across the rim rather than down the axis: the same TCP and
+    closing direction (across the wall), the approach turned by ``deg`` about the closing
+    axis. A mug lying on its side has its rim upright; the pinches that come down the axis
+    come in sideways, level with the table, while one turned by 90 deg comes down from
+    above onto the wall beside the opening (one finger inside, one outside), and one turned
+    by 45 deg from above and beyond the opening, the palm clear of the body."""
+    turn = np.eye(4)
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    turn[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]  # about the TCP's y (closing)
+    return CanonicalGrasp("rim_across", grasp.T_obj_tcp @ turn, grasp.width, RIM_ACROSS_PRIOR)
+
+
 def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None = None,
                      table_up: np.ndarray = Y_UP) -> list[CanonicalGrasp]:
     """Every canonical grasp of a ``category`` object of extents ``size`` (x, y, z).
@@ -156,6 +183,8 @@ def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None 
         axis_x = -sx / 2 + diameter / 2  # the handle widens the box toward +x
         phis = np.linspace(MUG_HANDLE_CLEAR_RAD, 2 * np.pi - MUG_HANDLE_CLEAR_RAD, 9)
         grasps = rim_grasps(diameter / 2, top, 0.0, 1.0, phis, centre=(axis_x, 0.0))
+        if abs(float(table_up[1])) < RIM_ACROSS_COS:  # on its side: its rim stands up
+            grasps += [across_the_rim(g, deg) for g in grasps for deg in RIM_ACROSS_DEG]
         handle_x = sx / 2 - 0.009  # the handle's outer upright
         grasps.append(CanonicalGrasp("handle", tcp_pose([handle_x, 0.0, 0.0], DOWN,
                                                         [0.0, 0.0, 1.0]), 0.014, 0.7))

@@ -1,9 +1,10 @@
-"""Canonical grasps: the laptop's lid grasps found from its observed points."""
+"""Canonical grasps: the laptop's lid grasps found from its observed points; the mug's rim
+pinches approached across the rim."""
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from grasping.grasps import RIM_DEPTH_M, laptop_lid_grasps
+from grasping.grasps import RIM_ACROSS_DEG, RIM_DEPTH_M, canonical_grasps, laptop_lid_grasps
 
 SIZE = np.array([0.32, 0.22, 0.24])
 
@@ -58,3 +59,25 @@ def test_a_laptop_turned_over_onto_its_lid_has_no_lid_grasp():
     assert laptop_lid_grasps(SIZE, points, np.array([0.0, 1.0, 0.0]))
     turned_over = np.array([0.0, -0.6, 0.8])  # the canonical y axis 127 deg from the table's up
     assert laptop_lid_grasps(SIZE, points, turned_over) == []
+
+
+def test_a_mug_lying_on_its_side_gets_rim_pinches_from_above():
+    size = np.array([0.115, 0.10, 0.08])
+    assert "rim_across" not in {g.name for g in canonical_grasps("mug", size)}  # standing
+    # On its side, the handle (+x) up, the axis (y) along the world x.
+    lying = np.column_stack([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    grasps = canonical_grasps("mug", size, table_up=lying.T @ [0.0, 0.0, 1.0])
+    rims = [g for g in grasps if g.name == "rim"]
+    across = [g for g in grasps if g.name == "rim_across"]
+    assert len(across) == len(rims) * len(RIM_ACROSS_DEG)
+    for rim, turned in zip(np.repeat(rims, len(RIM_ACROSS_DEG)), across, strict=True):
+        # The same pinch of the wall: the TCP and the closing axis kept, the approach turned.
+        assert np.allclose(turned.T_obj_tcp[:3, 3], rim.T_obj_tcp[:3, 3])
+        assert np.allclose(turned.T_obj_tcp[:3, 1], rim.T_obj_tcp[:3, 1])
+        turn = np.degrees(np.arccos(np.clip(turned.T_obj_tcp[:3, 2] @ rim.T_obj_tcp[:3, 2],
+                                            -1, 1)))
+        assert min(abs(turn - abs(d)) for d in RIM_ACROSS_DEG) < 1e-6
+        assert turned.prior < min(g.prior for g in grasps if g.name != "rim_across")
+    # The rim's own pinches come in level, one turned across the rim comes straight down.
+    assert all(abs((lying @ g.T_obj_tcp[:3, 2])[2]) < 0.01 for g in rims)
+    assert min((lying @ g.T_obj_tcp[:3, 2])[2] for g in across) < -np.cos(np.radians(10))
