@@ -165,7 +165,8 @@ def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None 
     Args:
         points: (N, 3) observed points in the canonical frame; the laptop's lid
             grasp is found from them, and the camera gets more places to try.
-        table_up: (3,) the table normal in the canonical frame.
+        table_up: (3,) the table normal in the canonical frame; it tells a laptop
+            turned over and a mug lying on its side.
     """
     sx, sy, sz = (float(v) for v in size)
     top, bottom = sy / 2, -sy / 2

@@ -70,7 +70,7 @@ def test_a_mug_lying_on_its_side_gets_rim_pinches_from_above():
     rims = [g for g in grasps if g.name == "rim"]
     across = [g for g in grasps if g.name == "rim_across"]
     assert len(across) == len(rims) * len(RIM_ACROSS_DEG)
-    for rim, turned in zip(np.repeat(rims, len(RIM_ACROSS_DEG)), across, strict=True):
+    for rim, turned in zip([r for r in rims for _ in RIM_ACROSS_DEG], across, strict=True):
         # The same pinch of the wall: the TCP and the closing axis kept, the approach turned.
         assert np.allclose(turned.T_obj_tcp[:3, 3], rim.T_obj_tcp[:3, 3])
         assert np.allclose(turned.T_obj_tcp[:3, 1], rim.T_obj_tcp[:3, 1])
