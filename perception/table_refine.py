@@ -66,8 +66,10 @@ the network's over ``seen_height_ratio``, the estimate is left as the
 network gave it (for the categories that can lie so: ``height_categories``).
 
 A bowl called upright that rises higher than three quarters of its width
-leans against another: bowls are wider than tall. It is left as the network
-gave it (``wide_height_ratio``).
+leans against another: bowls are wider than tall. So does one that rises
+higher than half its width with a top that is a sliver of its rim, not a
+ring. Either is left as the network gave it (``wide_height_ratio``,
+``sliver_height_ratio``).
 
 An estimate outside these cases is left as the network gave it, and so is
 an upright one with too few depth points to measure and every estimate of
@@ -171,6 +173,15 @@ class TableRefineConfig:
     In 200 spread val frames it leaves 1 of 125 level bowls, right either way, and in 120
     five-object packed val frames none of 64. Upside-down bowls are not tested: the
     network's width of one is poor (two levelled right read 0.80 and 0.92 times it)."""
+    sliver_height_ratio: float = 0.5
+    """A bowl taken as upright whose points rise higher than this times its width and whose
+    top (`top_roundness`) is a sliver, below ``level_top_ratio``, leans too: tilted 16-32
+    deg, its rim's high side is its top. In the same val piles the 13 bowls that the
+    upright case still levelled, all wrongly, read 0.53-0.69 with a roundness of 0.02-0.11;
+    the level ones with a top below 0.25 (half hidden by a neighbour or the image's edge)
+    read 0.38-0.47 in the piles and 0.34 in the packs. Not tested where the image's edge
+    cuts the bowl (its rim shows in part): 4 of the 124 level bowls of the spread val
+    frames were so cut, with a sliver of a top and up to 0.60; it leaves 10 of the 13."""
     turned_laptop_m: float = 0.011
     """A laptop whose flat part (the median height of its points within 3 cm of its lowest)
     lies lower than this above the table is a lid, not a base: the laptop lies turned over
@@ -397,6 +408,17 @@ def _width(size: np.ndarray, box: Footprint) -> float:
     return max(float(min(size[0], size[2])), float(max(box.extents)))
 
 
+def _leans(points: np.ndarray, plane: TablePlane, box: Footprint, size: np.ndarray,
+           config: TableRefineConfig, cut: bool) -> bool:
+    """Whether a bowl called upright leans against another: its points rise higher than a
+    level bowl's would (`wide_height_ratio`), or less high but with a top that is a sliver,
+    not a rim's ring (`sliver_height_ratio`; not where the image's edge cuts the rim)."""
+    height = box.top / _width(size, box)
+    return height > config.wide_height_ratio or (
+        not cut and height > config.sliver_height_ratio
+        and top_roundness(points, plane) < config.level_top_ratio)
+
+
 def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
                     config: TableRefineConfig, cut: bool = False) -> PoseEstimate:
     """One estimate refined against the table; ``points`` (N, 3) are its masked depth points,
@@ -434,7 +456,7 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
             and box.top * config.seen_height_ratio < estimate.size[1]):
         return estimate  # lying: not the upright it was called
     if (estimate.category in config.wide_categories and not upside_down
-            and box.top > config.wide_height_ratio * _width(size, box)):
+            and _leans(points, plane, box, size, config, cut)):
         return estimate  # tilted against another: it would stand wider than tall
     if upside_down != estimated_upside_down:
         R = R @ TURN_OVER

@@ -225,11 +225,12 @@ def test_a_bowl_is_turned_the_way_its_seen_inside_or_base_says(upside_down):
     assert rotation_error_deg(right.R, truth, symmetric=True) < 1.0
 
 
-@pytest.mark.parametrize("tilt_deg, levelled", [(0.0, True), (40.0, False)])
-def test_a_bowl_rising_higher_than_its_width_allows_is_not_levelled(tilt_deg, levelled):
-    # The bowl leans 40 deg against a neighbour, its lowest edge on the table: its rim's
-    # high side rises 13.6 cm, more than three quarters of its 14 cm width. The network
-    # calls it upright, as it often does in a pile.
+@pytest.mark.parametrize("tilt_deg, levelled", [(0.0, True), (20.0, False), (40.0, False)])
+def test_a_bowl_leaning_on_another_is_not_levelled(tilt_deg, levelled):
+    # The bowl leans against a neighbour, its lowest edge on the table; the network calls it
+    # upright, as it often does in a pile. At 40 deg its rim's high side rises 13.6 cm, more
+    # than three quarters of its 14 cm width; at 20 deg 10.4 cm, more than half of it, with
+    # a top that is a sliver of the rim.
     R, t, size, points = bowl_scene(np.random.default_rng(7), upside_down=False)
     lean = turn(R[:, 0], tilt_deg)
     points = (points - t) @ lean.T + t
@@ -240,6 +241,16 @@ def test_a_bowl_rising_higher_than_its_width_allows_is_not_levelled(tilt_deg, le
     assert (out.refinement == "upright") is levelled
     if not levelled:
         assert out is net
+
+
+def test_a_level_bowl_half_hidden_by_a_neighbour_is_levelled():
+    # Only a third of its rim shows, a sliver of a top; but it rises only 6 cm of 14.
+    R, t, size, points = bowl_scene(np.random.default_rng(7), upside_down=False)
+    local = (points - t) @ R
+    seen = points[np.arctan2(local[:, 2], local[:, 0]) < -np.pi / 3]
+    assert top_roundness(seen, TABLE) < CONFIG.level_top_ratio
+    net = PoseEstimate("bowl", turn(R[:, 0], 8) @ R, t, size, 1.0)
+    assert refine_estimate(net, seen, TABLE, CONFIG).refinement == "upright"
 
 
 def test_too_few_points_to_measure_leave_an_upright_estimate_alone():
