@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 GRIPPER_OPENING_M = 0.08
 RIM_DEPTH_M = 0.012
@@ -153,8 +154,7 @@ def across_the_rim(grasp: CanonicalGrasp, deg: float) -> CanonicalGrasp:
     above onto the wall beside the opening (one finger inside, one outside), and one turned
     by 45 deg from above and beyond the opening, the palm clear of the body."""
     turn = np.eye(4)
-    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
-    turn[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]  # about the TCP's y (closing)
+    turn[:3, :3] = Rotation.from_euler("y", deg, degrees=True).as_matrix()  # the TCP's y: closing
     return CanonicalGrasp("rim_across", grasp.T_obj_tcp @ turn, grasp.width, RIM_ACROSS_PRIOR)
 
 

@@ -162,7 +162,7 @@ class TableRefineConfig:
     the network reads poorly."""
     wide_categories: tuple[str, ...] = ("bowl",)
     """Categories wider than tall standing up, whose seen height is tested against their
-    width (`wide_height_ratio`)."""
+    width for a lean (`_leans`: `wide_height_ratio`, `sliver_height_ratio`)."""
     wide_height_ratio: float = 0.75
     """A bowl taken as upright whose points rise higher above the table than this times its
     width (`_width`) is tilted against another (the generated bowls are at most 0.67 times
@@ -457,7 +457,7 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         return estimate  # lying: not the upright it was called
     if (estimate.category in config.wide_categories and not upside_down
             and _leans(points, plane, box, size, config, cut)):
-        return estimate  # tilted against another: it would stand wider than tall
+        return estimate  # tilted against another: too tall, or its top the rim's high side
     if upside_down != estimated_upside_down:
         R = R @ TURN_OVER
     size[1] = max(box.top, estimate.size[1]) if cut else box.top

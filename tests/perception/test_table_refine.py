@@ -6,6 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from perception.metrics import rotation_error_deg
 from perception.table_refine import (
+    CORNERS,
     TableRefineConfig,
     cut_by_border,
     refine_estimate,
@@ -234,8 +235,7 @@ def test_a_bowl_leaning_on_another_is_not_levelled(tilt_deg, levelled):
     R, t, size, points = bowl_scene(np.random.default_rng(7), upside_down=False)
     lean = turn(R[:, 0], tilt_deg)
     points = (points - t) @ lean.T + t
-    corners = np.array([[x, y, z] for x in (-.5, .5) for y in (-.5, .5) for z in (-.5, .5)])
-    points = points - float(np.min(TABLE.height((corners * size) @ (lean @ R).T + t))) * UP
+    points = points - float(np.min(TABLE.height((CORNERS * size) @ (lean @ R).T + t))) * UP
     net = PoseEstimate("bowl", R, t, size, 1.0)
     out = refine_estimate(net, points, TABLE, CONFIG)
     assert (out.refinement == "upright") is levelled
