@@ -11,7 +11,9 @@ out of the arm's reach) is replaced by the next seed not yet drawn, so every
 row has its R rounds (`rounds_per_row`); the table names the seeds replaced. GSR =
 successes / attempts over all rounds of a row, DR = objects removed /
 objects, averaged over rounds; attempts per round and why rounds stopped are
-printed beside them.
+printed beside them, and each rate's standard error over rounds (`round_standard_errors`):
+20 rounds of 10-object piles leave DR about 6 points of it, so two commits' rows differ by
+chance by that much, and two sets of 20 seeds by more (seeds 0-19 and 100-119, README).
 """
 
 from __future__ import annotations
@@ -60,27 +62,54 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
         episode.close()
 
 
+def round_standard_errors(removed: np.ndarray, attempts: np.ndarray, objects: np.ndarray
+                          ) -> tuple[float, float]:
+    """Standard errors (points) of a row's GSR and DR, with the round as the unit sampled.
+
+    The attempts of one round are not independent draws (one scene, one pile), so a
+    binomial error over attempts would understate it: GSR is a ratio of per-round sums,
+    whose error is the ratio estimator's (Cochran, Sampling Techniques, 6.9); DR is a mean
+    of per-round rates. Both are 0 for fewer than two rounds.
+
+    Args:
+        removed, attempts, objects: (R,) per round.
+    """
+    n = len(removed)
+    if n < 2:
+        return 0.0, 0.0
+    removed, attempts = np.asarray(removed, float), np.asarray(attempts, float)
+    ratio = removed.sum() / max(attempts.sum(), 1.0)
+    residual = removed - ratio * attempts
+    gsr_se = np.sqrt((residual ** 2).sum() / (n * (n - 1))) / max(attempts.mean(), 1e-9)
+    dr_se = np.std(removed / np.asarray(objects, float), ddof=1) / np.sqrt(n)
+    return 100 * float(gsr_se), 100 * float(dr_se)
+
+
 def row_table(results: dict, unbuilt: dict) -> str:
     """The Markdown table of `rounds_per_row`'s results: GSR, DR, attempts per round, rounds
     and why they stopped, with the seeds that could not be built."""
-    lines = ["| layout, objects | estimator | GSR % | DR % | attempts / round | rounds |"
-             " stopped because |", "|---|---|---|---|---|---|---|"]
+    lines = ["| layout, objects | estimator | GSR % | DR % | GSR / DR std. error |"
+             " attempts / round | rounds | stopped because |", "|---|---|---|---|---|---|---|---|"]
     for (layout, n, name), seed_rounds in results.items():
         rounds = [r for _, r in seed_rounds]
         skipped = unbuilt.get((layout, n), [])
         not_built = (f"seeds {', '.join(map(str, skipped))} not built"
                      if skipped else "")
         if not rounds:
-            lines.append(f"| {layout}, {n} | {name} | - | - | - | 0 | {not_built} |")
+            lines.append(f"| {layout}, {n} | {name} | - | - | - | - | 0 | {not_built} |")
             continue
         attempts = sum(len(r.attempts) for r in rounds)
         removed = sum(r.removed for r in rounds)
         gsr = 100 * removed / max(attempts, 1)
         dr = 100 * np.mean([r.dr for r in rounds])
+        gsr_se, dr_se = round_standard_errors(
+            np.array([r.removed for r in rounds]), np.array([len(r.attempts) for r in rounds]),
+            np.array([r.objects for r in rounds]))
         stops = ", ".join(f"{k} {v}" for k, v in Counter(r.stopped for r in rounds).items())
         stops += f"; {not_built}" if not_built else ""
         lines.append(f"| {layout}, {n} | {name} | {gsr:.1f} | {dr:.1f} |"
-                     f" {attempts / len(rounds):.1f} | {len(rounds)} | {stops} |")
+                     f" {gsr_se:.1f} / {dr_se:.1f} | {attempts / len(rounds):.1f} |"
+                     f" {len(rounds)} | {stops} |")
     return "\n".join(lines)
 
 
@@ -138,7 +167,8 @@ def main() -> None:
                         help="layout:objects, comma-separated")
     parser.add_argument("--rounds", type=int, default=20,
                         help="built scenes (rounds) per row")
-    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="the first scene seed of every row (others measure held-out scenes)")
     parser.add_argument("--estimators", default="inkl-pose,inkl-pose-network,oracle,geometric")
     add_world_and_parallel_flags(parser)
     args = parser.parse_args()

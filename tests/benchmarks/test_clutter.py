@@ -1,10 +1,13 @@
 from types import SimpleNamespace
 
-from benchmarks.clutter import rounds_per_row, row_table
+import numpy as np
+import pytest
+
+from benchmarks.clutter import round_standard_errors, rounds_per_row, row_table
 
 
 def fake_round(removed: int, attempts: int, n: int):
-    return SimpleNamespace(removed=removed, attempts=[None] * attempts, dr=removed / n,
+    return SimpleNamespace(removed=removed, attempts=[None] * attempts, dr=removed / n, objects=n,
                            stopped="table clear" if removed == n else "no grasp found")
 
 
@@ -29,7 +32,7 @@ def test_a_row_whose_scenes_cannot_all_be_built_is_filled_from_the_next_seeds():
     assert len(waves) == 4 and retries == 4
     assert sorted(waves[3]) == [("pile", 10, "inkl-pose", 6), ("pile", 10, "oracle", 6)]
     table = row_table(results, unbuilt)
-    assert ("| pile, 10 | oracle | 66.7 | 20.0 | 3.0 | 4 | no grasp found 4;"
+    assert ("| pile, 10 | oracle | 66.7 | 20.0 | 0.0 / 0.0 | 3.0 | 4 | no grasp found 4;"
             " seeds 1, 4, 5 not built |") in table
 
 
@@ -37,5 +40,23 @@ def test_a_row_that_cannot_be_built_stops_after_three_times_its_rounds_of_seeds(
     run_wave, waves = run_wave_where_unbuilt({"pile": set(range(100))})
     results, unbuilt, _ = rounds_per_row([("pile", 12)], ["oracle"], 10, 2, run_wave)
     assert unbuilt[("pile", 12)] == list(range(10, 16)) and results[("pile", 12, "oracle")] == []
-    assert "| pile, 12 | oracle | - | - | - | 0 | seeds 10, 11, 12, 13, 14, 15 not built |" \
+    assert "| pile, 12 | oracle | - | - | - | - | 0 | seeds 10, 11, 12, 13, 14, 15 not built |" \
         in row_table(results, unbuilt)
+
+
+def test_standard_errors_are_zero_where_rounds_agree_and_grow_as_they_spread():
+    objects = np.full(4, 10)
+    same = round_standard_errors(np.array([5, 5, 5, 5]), np.array([6, 6, 6, 6]), objects)
+    assert same == (0.0, 0.0)
+    gsr_se, dr_se = round_standard_errors(np.array([10, 0, 10, 0]), np.array([10, 2, 10, 2]),
+                                          objects)
+    # DR: per-round 1, 0, 1, 0 -> sd 0.577, / sqrt(4) -> 28.9 points.
+    assert dr_se == pytest.approx(100 * np.std([1, 0, 1, 0], ddof=1) / 2)
+    # GSR 20/24: residuals 10 - 8.33, 0 - 1.67 (twice each) over mean 6 attempts.
+    residual = np.array([10, 0, 10, 0]) - 20 / 24 * np.array([10, 2, 10, 2])
+    assert gsr_se == pytest.approx(100 * np.sqrt((residual ** 2).sum() / 12) / 6)
+    assert 0 < gsr_se < dr_se
+
+
+def test_a_single_round_has_no_standard_error():
+    assert round_standard_errors(np.array([3]), np.array([4]), np.array([5])) == (0.0, 0.0)
