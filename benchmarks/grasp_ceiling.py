@@ -107,7 +107,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=20,
                         help="built scenes per row (a seed that cannot be built is replaced"
                              " by the next, as in benchmarks.clutter)")
-    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="the first scene seed of every row (others measure held-out scenes)")
     args = parser.parse_args()
     rows = parse_rows(args.rows, "benchmarks.grasp_ceiling")
 
