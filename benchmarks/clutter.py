@@ -12,8 +12,8 @@ row has its R rounds (`rounds_per_row`); the table names the seeds replaced. GSR
 successes / attempts over all rounds of a row, DR = objects removed /
 objects, averaged over rounds; attempts per round and why rounds stopped are
 printed beside them, and each rate's standard error over rounds (`round_standard_errors`):
-20 rounds of 10-object piles leave DR about 6 points of it, so two commits' rows differ by
-chance by that much, and two sets of 20 seeds by more (seeds 0-19 and 100-119, README).
+20 rounds of 5- or 10-object piles leave DR 7-9 points of it, so two commits' rows differ
+by chance by that much, and two sets of 20 seeds by more (seeds 0-19 and 100-119, README).
 """
 
 from __future__ import annotations
