@@ -98,17 +98,16 @@ def row_table(results: dict, unbuilt: dict) -> str:
         if not rounds:
             lines.append(f"| {layout}, {n} | {name} | - | - | - | - | 0 | {not_built} |")
             continue
-        attempts = sum(len(r.attempts) for r in rounds)
-        removed = sum(r.removed for r in rounds)
-        gsr = 100 * removed / max(attempts, 1)
+        removed = np.array([r.removed for r in rounds])
+        attempts = np.array([len(r.attempts) for r in rounds])
+        gsr = 100 * removed.sum() / max(attempts.sum(), 1)
         dr = 100 * np.mean([r.dr for r in rounds])
-        gsr_se, dr_se = round_standard_errors(
-            np.array([r.removed for r in rounds]), np.array([len(r.attempts) for r in rounds]),
-            np.array([r.objects for r in rounds]))
+        gsr_se, dr_se = round_standard_errors(removed, attempts,
+                                              np.array([r.objects for r in rounds]))
         stops = ", ".join(f"{k} {v}" for k, v in Counter(r.stopped for r in rounds).items())
         stops += f"; {not_built}" if not_built else ""
         lines.append(f"| {layout}, {n} | {name} | {gsr:.1f} | {dr:.1f} |"
-                     f" {gsr_se:.1f} / {dr_se:.1f} | {attempts / len(rounds):.1f} |"
+                     f" {gsr_se:.1f} / {dr_se:.1f} | {attempts.mean():.1f} |"
                      f" {len(rounds)} | {stops} |")
     return "\n".join(lines)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -19,7 +20,9 @@ def github_anchor(heading: str) -> str:
     return text.replace(" ", "-")
 
 
+@cache
 def anchors(path: Path) -> set[str]:
+    """The anchors of a Markdown file's headings (read once per file)."""
     text = FENCE.sub("", path.read_text())
     return {github_anchor(m.group(1)) for m in re.finditer(r"^#+ (.+)$", text, re.MULTILINE)}
 
@@ -40,7 +43,7 @@ def test_relative_links_and_anchors_resolve(doc):
         file_part, _, anchor = target.partition("#")
         linked = (source.parent / file_part).resolve() if file_part else source
         if not linked.exists():
-            broken.append(f"{target}: no file {linked.relative_to(ROOT)}")
+            broken.append(f"{target}: no such file")
         elif anchor and linked.suffix == ".md" and anchor not in anchors(linked):
             broken.append(f"{target}: no heading with that anchor")
     assert not broken, f"{doc}: " + "; ".join(broken)
