@@ -32,14 +32,16 @@ Two ways through a scene:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
 
+from grasping.belief import ObjectBelief, pick_order
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
 from grasping.detections import assign_detections, unclaimed_points
-from grasping.planner import Grasp, ObjectBelief, PlannerConfig, pick_order, plan
+from grasping.planner import Grasp, PlannerConfig, plan
+from grasping.report import ClearingRound, PickResult
 from grasping.seen_grasps import SHALLOW_CATEGORIES
 from grasping.success import HoldMonitor, SuccessConfig, com_height
 from perception.detector import trim_masks
@@ -75,27 +77,6 @@ class EpisodeConfig:
     controller: ControllerConfig = ControllerConfig()
     planner: PlannerConfig = PlannerConfig()
     success: SuccessConfig = SuccessConfig()
-
-
-@dataclass
-class PickResult:
-    object_id: int
-    category: str
-    success: bool
-    reason: str
-    clean: bool = False
-    estimate: dict | None = None
-    grasp: dict | None = None
-    wall_s: float = 0.0
-    perception: dict | None = None
-    """Where the masks came from and, with the detector, how many it found and which it
-    set aside (`grasping.detections.Rejected`)."""
-
-    def to_json(self) -> dict:
-        return {"object_id": self.object_id, "category": self.category,
-                "success": self.success, "reason": self.reason, "clean": self.clean,
-                "estimate": self.estimate, "grasp": self.grasp, "wall_s": self.wall_s,
-                "perception": self.perception}
 
 
 @dataclass
@@ -333,7 +314,7 @@ class Episode:
             start = time.perf_counter()
             beliefs, raw = self.perceive()  # renders only: ``left`` still holds
             # A failed grasp is evidence against the pose it was placed by: the object's
-            # pose no longer places confident grasps (`planner.pose_confident`), and the
+            # pose no longer places confident grasps (`belief.pose_confident`), and the
             # grasps that failed are not repeated.
             beliefs = {i: replace(b, failed_grasps=tuple(failed_grasps[i]))
                        if i in failed_grasps else b for i, b in beliefs.items()}
@@ -465,58 +446,3 @@ class Episode:
 
     def close(self) -> None:
         self.renderer.close()
-
-
-@dataclass
-class ClearingRound:
-    """The attempts of one clearing round and why it stopped."""
-
-    seed: int
-    objects: int
-    attempts: list[PickResult]
-    stopped: str
-    """"table clear", "no grasp found", "nothing detected" (the detector found no object
-    left on the table), "two failures in a row" or "attempt limit"."""
-
-    @property
-    def removed(self) -> int:
-        return sum(r.success for r in self.attempts)
-
-    @property
-    def gsr(self) -> float:
-        """Grasp success rate: successes / attempts (1.0 with no attempt)."""
-        return self.removed / len(self.attempts) if self.attempts else 1.0
-
-    @property
-    def dr(self) -> float:
-        """Declutter rate: objects removed / objects in the scene."""
-        return self.removed / self.objects
-
-    def summary(self) -> dict:
-        return {**summary(self.attempts), "objects": self.objects, "removed": self.removed,
-                "gsr": self.gsr, "dr": self.dr, "stopped": self.stopped}
-
-
-def summary(results: list[PickResult]) -> dict:
-    return {"attempted": len(results), "succeeded": sum(r.success for r in results),
-            "clean": sum(r.clean and r.success for r in results)}
-
-
-@dataclass
-class EpisodeReport:
-    """report.json of `inkl-grasp pick` (DESIGN.md), for either way through a scene."""
-
-    seed: int
-    estimator: str
-    picks: list[PickResult] = field(default_factory=list)
-    """Every attempt, in order, each with its reason."""
-    world: dict = field(default_factory=dict)
-    """How the world looked and was sensed (``{"textures": bool, "sensor": bool}``)."""
-    clearing: ClearingRound | None = None
-    """The clearing round the picks came from (None: every object once)."""
-
-    def to_json(self) -> dict:
-        stats = self.clearing.summary() if self.clearing is not None else summary(self.picks)
-        return {"seed": self.seed, "estimator": self.estimator, "world": self.world,
-                "protocol": "clear" if self.clearing is not None else "once",
-                "picks": [p.to_json() for p in self.picks], "summary": stats}

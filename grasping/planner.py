@@ -59,9 +59,10 @@ not try again (`PlannerConfig.retry_confirmed_poses`: only when no object has
 a confident one).
 Grasps that already failed on an object (`failed_grasps`) are not planned again.
 
-Clutter rule (`pick_order`): objects resting on others first, then the
-object nearest to the robot base, so the arm seldom reaches over an object
-that is still to be picked.
+The hand's boxes and the box tests behind 3 are `grasping.hand`'s; what
+is known of each object (`ObjectBelief`) and the clutter rule that orders
+them (`pick_order`: objects resting on others first, then the nearest to the
+robot base) are `grasping.belief`'s.
 """
 
 from __future__ import annotations
@@ -73,15 +74,12 @@ from itertools import islice
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from grasping.belief import ObjectBelief, pose_confident
 from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps, turned_over
+from grasping.hand import FINGER_HALF, MIN_SWEEP_POINTS, hand_boxes, hits, lowest_z, observed_width
 from grasping.seen_grasps import SEEN_TOP, SHALLOW_CATEGORIES, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
-# Hand volumes in the TCP frame (centre, half extents): palm, and one finger
-# (mirrored in y); the fingers are placed at the opening.
-PALM = (np.array([0.0, 0.0, -0.075]), np.array([0.032, 0.105, 0.031]))
-FINGER_HALF = np.array([0.011, 0.006, 0.029])
-FINGER_CENTRE_Z = -0.017
 UNTRUSTED_SEEN_BONUS = 1.6
 """Added to a seen-points grasp's prior (-0.2 to 0.4) where the object's pose is not trusted:
 it then ranks above every canonical grasp (prior <= 1.1), whatever the wrist turn (<= 0.2)."""
@@ -91,8 +89,6 @@ FAILED_NEAR_DEG = 30.0
 same object repeats it."""
 UPSIDE_DOWN_SIN = 0.5
 """An object whose up axis points down by more than asin(this) = 30 deg is upside down."""
-MIN_SWEEP_POINTS = 8
-"""Observed points in the closing sweep needed to measure a width from them."""
 TOP_DOWN_COS = 0.9
 """Canonical grasps approaching down the object's y axis, on an estimate whose y axis is
 this close to the table normal, are top-down grasps (levelled, lowered to the seen top)."""
@@ -150,30 +146,6 @@ class PlannerConfig:
 
 
 @dataclass
-class ObjectBelief:
-    """What the planner knows of one object: an estimate (or the oracle's truth)."""
-
-    object_id: int
-    category: str
-    T_world_obj: np.ndarray
-    size: np.ndarray
-    points_world: np.ndarray | None = None
-    """Observed points of the object (N, 3), world frame."""
-    pose_trusted: bool = True
-    """Whether the scene confirmed the pose (the table refinement took it). Where it did not
-    (an object tilted against others in a pile, or resting on them), the grasps read off the
-    seen points rank above the category's, which the pose places."""
-    seen_from: np.ndarray | None = None
-    """(3,) world position of the camera the points were observed from."""
-    mask_spills: bool = False
-    """Whether the points come from a mask that may spill over the object's outline onto a
-    neighbour (the detector's): the seen top is then read off them less the spill
-    (`seen_grasps.spill_free`)."""
-    failed_grasps: tuple[np.ndarray, ...] = ()
-    """(4, 4) TCP poses already tried on this object that failed: not planned again."""
-
-
-@dataclass
 class Grasp:
     """A world grasp (DESIGN.md): TCP pose, opening, pre-grasp offset, score, source."""
 
@@ -201,55 +173,6 @@ class Grasp:
         return {"T_world_tcp": self.T_world_tcp.tolist(), "width": self.width,
                 "opening": self.opening, "pre_grasp_offset": self.pre_grasp_offset,
                 "score": self.score, "source": self.source}
-
-
-def _boxes_overlap(ca, Ra, ha, cb, Rb, hb) -> bool:
-    """Separating-axis test of two oriented boxes (centre, rotation, half extents)."""
-    axes = [Ra[:, i] for i in range(3)] + [Rb[:, i] for i in range(3)]
-    axes += [np.cross(Ra[:, i], Rb[:, j]) for i in range(3) for j in range(3)]
-    d = cb - ca
-    for a in axes:
-        n = np.linalg.norm(a)
-        if n < 1e-9:
-            continue
-        a = a / n
-        ra = np.sum(np.abs(Ra.T @ a) * ha)
-        rb = np.sum(np.abs(Rb.T @ a) * hb)
-        if abs(d @ a) > ra + rb:
-            return False
-    return True
-
-
-def hand_boxes(T_world_tcp: np.ndarray, opening: float = GRIPPER_OPENING_M
-               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """World (centre, rotation, half extents) of the palm and the two open fingers."""
-    R, t = T_world_tcp[:3, :3], T_world_tcp[:3, 3]
-    boxes = [(R @ PALM[0] + t, R, PALM[1])]
-    for side in (-1, 1):
-        c = np.array([0.0, side * (opening / 2 + FINGER_HALF[1]), FINGER_CENTRE_Z])
-        boxes.append((R @ c + t, R, FINGER_HALF))
-    return boxes
-
-
-def observed_width(T_world_tcp: np.ndarray, points_world: np.ndarray | None) -> float | None:
-    """Opening (m) the fingers need to clear the observed points in their closing sweep.
-
-    The sweep is the slab the finger pads pass through from fully open to closed;
-    None when fewer than `MIN_SWEEP_POINTS` points lie in it.
-
-    Args:
-        T_world_tcp: (4, 4) grasp pose.
-        points_world: (N, 3) the target's observed points, world frame.
-    """
-    if points_world is None or len(points_world) == 0:
-        return None
-    local = (points_world - T_world_tcp[:3, 3]) @ T_world_tcp[:3, :3]
-    in_sweep = ((np.abs(local[:, 0]) <= FINGER_HALF[0])
-                & (np.abs(local[:, 2] - FINGER_CENTRE_Z) <= FINGER_HALF[2])
-                & (np.abs(local[:, 1]) <= GRIPPER_OPENING_M / 2 + 2 * FINGER_HALF[1]))
-    if int(in_sweep.sum()) < MIN_SWEEP_POINTS:
-        return None
-    return 2.0 * float(np.abs(local[in_sweep, 1]).max())
 
 
 def _levelled(T_world_obj: np.ndarray) -> np.ndarray:
@@ -291,10 +214,6 @@ def _down_to_seen_top(pose: np.ndarray, target: ObjectBelief) -> np.ndarray:
     lowered = pose.copy()
     lowered[2, 3] = seen_top - depth
     return lowered
-
-
-def _lowest_z(centre, R, half) -> float:
-    return float(centre[2] - np.sum(np.abs(R[2, :]) * half))
 
 
 def _wrist_turn(T_world_tcp: np.ndarray, T_home: np.ndarray) -> float:
@@ -417,30 +336,18 @@ def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[
         p = pose.copy()
         p[:3, 3] -= s * config.pre_grasp_offset_m * pose[:3, 2]
         boxes = hand_boxes(p, opening)
-        if s == 0.0 and min(_lowest_z(*b) for b in boxes) < config.table_clearance_m:
+        if s == 0.0 and min(lowest_z(b) for b in boxes) < config.table_clearance_m:
             return False
-        if any(_hits(boxes[0], other, config.object_margin_m) for other in others) or any(
-                _hits(box, other, config.finger_neighbour_margin_m)
+        if any(hits(boxes[0], other, config.object_margin_m) for other in others) or any(
+                hits(box, other, config.finger_neighbour_margin_m)
                 for other in others for box in boxes[1:]):
             return False
         # The palm stays off the target itself, and the open fingers land beside it; a
         # finger that only grazes it (an estimate a few mm off) slides down its side.
-        if _hits(boxes[0], target, 0.0) or any(_hits(box, target, -config.finger_graze_m)
+        if hits(boxes[0], target, 0.0) or any(hits(box, target, -config.finger_graze_m)
                                                for box in boxes[1:]):
             return False
     return True
-
-
-def _hits(box, belief: ObjectBelief, margin: float) -> bool:
-    """Whether a hand box (grown by ``margin``) meets an object: its observed points when
-    there are some (a laptop's or a bowl's box is mostly empty space), else its box."""
-    centre, R, half = box
-    if belief.points_world is not None and len(belief.points_world):
-        local = (belief.points_world - centre) @ R
-        return bool(np.any(np.all(np.abs(local) <= half + margin, axis=1)))
-    T = belief.T_world_obj
-    return _boxes_overlap(centre, R, half + margin, T[:3, 3], T[:3, :3],
-                          np.asarray(belief.size) / 2)
 
 
 def plan(target: ObjectBelief, others: list[ObjectBelief], world,
@@ -505,12 +412,6 @@ def _leaned(grasp: Grasp, deg: float, target: ObjectBelief, others: list[ObjectB
                      config, seen_required=seen)
 
 
-def pose_confident(target: ObjectBelief) -> bool:
-    """Whether the target's pose places grasps with confidence: the scene confirmed it and no
-    grasp has failed on the object yet (a failure is evidence against the pose)."""
-    return target.pose_trusted and not target.failed_grasps
-
-
 def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:
     """Whether a grasp stands on something checked: a confident pose (`pose_confident`), or
     the seen points themselves. (In piles, grasps placed by an unconfirmed pose held 2 of 16
@@ -521,27 +422,3 @@ def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:
 def _flipped(grasp: Grasp) -> Grasp:
     """The same grasp turned half about the approach (the fingers swapped), not yet solved."""
     return replace(grasp, T_world_tcp=grasp.T_world_tcp @ FLIP, q_grasp=None)
-
-
-ON_TOP_M = 0.02
-"""An object whose lowest seen point and estimated box bottom are both this far above the
-table rests on another (a back-row object in a pack shows no bottom, but its box does)."""
-_CORNERS = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
-
-
-def resting_on_another(b: ObjectBelief) -> bool:
-    """Whether an object's seen points and its estimated box both stand clear of the table."""
-    if b.points_world is None or not len(b.points_world):
-        return False
-    box_bottom = float((_CORNERS * b.size @ b.T_world_obj[:3, :3].T)[:, 2].min()
-                       + b.T_world_obj[2, 3])
-    return float(np.percentile(b.points_world[:, 2], 2)) > ON_TOP_M and box_bottom > ON_TOP_M
-
-
-def pick_order(beliefs: list[ObjectBelief]) -> list[ObjectBelief]:
-    """The clutter rule: objects resting on others first (taking one from under another
-    would topple it), then nearest to the robot base (the world origin) first, so the arm
-    seldom reaches over an object still to be picked."""
-
-    return sorted(beliefs, key=lambda b: (not resting_on_another(b),
-                                          float(np.linalg.norm(b.T_world_obj[:2, 3]))))

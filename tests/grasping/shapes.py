@@ -33,3 +33,13 @@ def seen_lying_cylinder_points(centre_xy, radius, length, camera, n=6000, seed=0
     points[:, 1] += rng.uniform(-length / 2, length / 2, n)
     facing = np.einsum("ij,ij->i", normal, np.asarray(camera, float) - points) > 0
     return points[facing & (points[:, 2] > 0.002)]
+
+
+def upright(x, y, yaw, half_height):
+    """T_world_obj of an object standing on the table (its y axis up) at (x, y), turned by
+    ``yaw`` (rad), its centre ``half_height`` above the table."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:3, :3] = [[c, 0, s], [s, 0, -c], [0, 1, 0]]
+    T[:3, 3] = [x, y, half_height]
+    return T

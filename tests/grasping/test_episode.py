@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from grasping.cli import main
-from grasping.episode import Episode, OracleEstimator, PickResult, estimated_beliefs
+from grasping.episode import Episode, OracleEstimator, estimated_beliefs
 from grasping.planner import ObjectBelief, PlannerConfig, _repeats_a_failure, plan
+from grasping.report import PickResult
 from perception.types import Detection, PoseEstimate
 from sim.render import Frame
 from sim.world import World, WorldConfig

@@ -2,34 +2,22 @@ import numpy as np
 import pytest
 import trimesh
 
+from grasping.belief import ObjectBelief, pose_confident
 from grasping.grasps import canonical_grasps, tcp_pose
+from grasping.hand import boxes_overlap, hand_boxes
 from grasping.planner import (
-    ObjectBelief,
     PlannerConfig,
-    _boxes_overlap,
     _first_reachable,
     _leaned,
     candidate_grasps,
-    hand_boxes,
     is_confident,
-    observed_width,
-    pick_order,
     plan,
-    pose_confident,
 )
 from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 from scenes.registry import make_instance
-from tests.grasping.shapes import cylinder_points, spilled_mask_points
+from tests.grasping.shapes import cylinder_points, spilled_mask_points, upright
 
 HOME = tcp_pose([0.3, 0.0, 0.5], [0, 0, -1], [0, 1, 0])
-
-
-def upright(x, y, yaw, half_height):
-    c, s = np.cos(yaw), np.sin(yaw)
-    T = np.eye(4)
-    T[:3, :3] = [[c, 0, s], [s, 0, -c], [0, 1, 0]]
-    T[:3, 3] = [x, y, half_height]
-    return T
 
 
 def test_tcp_frame_follows_the_design_convention():
@@ -68,21 +56,8 @@ def test_too_wide_features_and_blocked_grasps_are_filtered():
     assert len(blocked) < len(free)
     for g in blocked:
         T = wall.T_world_obj
-        assert not any(_boxes_overlap(c, R, h, T[:3, 3], T[:3, :3], wall.size / 2)
+        assert not any(boxes_overlap(c, R, h, T[:3, 3], T[:3, :3], wall.size / 2)
                        for c, R, h in hand_boxes(g.T_world_tcp, g.opening))
-
-
-def test_observed_width_is_the_opening_the_points_need():
-    points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
-    top = tcp_pose([0.5, 0.0, 0.10], [0, 0, -1], [0, 1, 0])
-    assert observed_width(top, points) == pytest.approx(0.054, abs=2e-3)
-    # 1.5 cm off-centre along the closing axis: one finger must open 1.5 cm further.
-    off = tcp_pose([0.5, 0.015, 0.10], [0, 0, -1], [0, 1, 0])
-    assert observed_width(off, points) == pytest.approx(0.084, abs=3e-3)
-    # ... across it, the sweep sees a slightly narrower chord.
-    across = tcp_pose([0.515, 0.0, 0.10], [0, 0, -1], [0, 1, 0])
-    assert observed_width(across, points) < 0.054
-    assert observed_width(top, points[:5]) is None  # too few points to tell
 
 
 def test_observed_points_overrule_a_too_wide_estimated_size():
@@ -196,12 +171,6 @@ def test_nothing_approaches_from_below_the_table():
     for g in candidate_grasps(can, [], HOME):
         assert g.T_world_tcp[2, 2] <= 0.3
         assert min(c[2] - np.abs(R[2]) @ h for c, R, h in hand_boxes(g.T_world_tcp, g.opening)) > 0
-
-
-def test_pick_order_is_nearest_first():
-    far = ObjectBelief(0, "can", upright(0.7, 0.0, 0, 0.05), np.ones(3) * 0.05)
-    near = ObjectBelief(1, "can", upright(0.4, 0.1, 0, 0.05), np.ones(3) * 0.05)
-    assert [b.object_id for b in pick_order([far, near])] == [1, 0]
 
 
 def _tilted(T: np.ndarray, deg: float) -> np.ndarray:

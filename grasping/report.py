@@ -1,0 +1,83 @@
+"""What an episode records: each attempt (`PickResult`), a clearing round
+(`ClearingRound`, with its GSR and DR) and `inkl-grasp pick`'s report.json
+(`EpisodeReport`, DESIGN.md)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class PickResult:
+    object_id: int
+    category: str
+    success: bool
+    reason: str
+    clean: bool = False
+    estimate: dict | None = None
+    grasp: dict | None = None
+    wall_s: float = 0.0
+    perception: dict | None = None
+    """Where the masks came from and, with the detector, how many it found and which it
+    set aside (`grasping.detections.Rejected`)."""
+
+    def to_json(self) -> dict:
+        return {"object_id": self.object_id, "category": self.category,
+                "success": self.success, "reason": self.reason, "clean": self.clean,
+                "estimate": self.estimate, "grasp": self.grasp, "wall_s": self.wall_s,
+                "perception": self.perception}
+
+
+@dataclass
+class ClearingRound:
+    """The attempts of one clearing round and why it stopped."""
+
+    seed: int
+    objects: int
+    attempts: list[PickResult]
+    stopped: str
+    """"table clear", "no grasp found", "nothing detected" (the detector found no object
+    left on the table), "two failures in a row" or "attempt limit"."""
+
+    @property
+    def removed(self) -> int:
+        return sum(r.success for r in self.attempts)
+
+    @property
+    def gsr(self) -> float:
+        """Grasp success rate: successes / attempts (1.0 with no attempt)."""
+        return self.removed / len(self.attempts) if self.attempts else 1.0
+
+    @property
+    def dr(self) -> float:
+        """Declutter rate: objects removed / objects in the scene."""
+        return self.removed / self.objects
+
+    def summary(self) -> dict:
+        return {**summary(self.attempts), "objects": self.objects, "removed": self.removed,
+                "gsr": self.gsr, "dr": self.dr, "stopped": self.stopped}
+
+
+def summary(results: list[PickResult]) -> dict:
+    return {"attempted": len(results), "succeeded": sum(r.success for r in results),
+            "clean": sum(r.clean and r.success for r in results)}
+
+
+@dataclass
+class EpisodeReport:
+    """report.json of `inkl-grasp pick` (DESIGN.md), for either way through a scene."""
+
+    seed: int
+    estimator: str
+    picks: list[PickResult] = field(default_factory=list)
+    """Every attempt, in order, each with its reason."""
+    world: dict = field(default_factory=dict)
+    """How the world looked and was sensed (``{"textures": bool, "sensor": bool}``)."""
+    clearing: ClearingRound | None = None
+    """The clearing round the picks came from (None: every object once)."""
+
+    def to_json(self) -> dict:
+        stats = self.clearing.summary() if self.clearing is not None else summary(self.picks)
+        return {"seed": self.seed, "estimator": self.estimator, "world": self.world,
+                "protocol": "clear" if self.clearing is not None else "once",
+                "picks": [p.to_json() for p in self.picks], "summary": stats}
