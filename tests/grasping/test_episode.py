@@ -7,9 +7,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from grasping.belief import ObjectBelief
 from grasping.cli import main
 from grasping.episode import Episode, OracleEstimator, estimated_beliefs
-from grasping.planner import ObjectBelief, PlannerConfig, _repeats_a_failure, plan
+from grasping.planner import PlannerConfig, _repeats_a_failure, plan
 from grasping.report import PickResult
 from perception.types import Detection, PoseEstimate
 from sim.render import Frame
@@ -117,7 +118,6 @@ def test_a_detector_that_finds_no_object_ends_the_round_with_the_reason(detector
 
 def test_objects_the_detector_missed_are_left_for_the_planner_to_keep_clear_of():
     from grasping.episode import UNCLAIMED_ID
-    from grasping.planner import ObjectBelief
     from perception.baseline import GeometricBaseline
 
     world = World.from_layout(1, 2, config=WorldConfig(look_seed=1))
