@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from perception.metrics import box_corners
+
 ON_TOP_M = 0.02
 """An object whose lowest seen point and estimated box bottom are both this far above the
 table rests on another (a back-row object in a pack shows no bottom, but its box does)."""
-BOX_CORNERS = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
-"""(8, 3) corners of a box of unit size about its centre: times a size, the box's corners."""
 
 
 @dataclass
@@ -47,8 +47,8 @@ def resting_on_another(b: ObjectBelief) -> bool:
     """Whether an object's seen points and its estimated box both stand clear of the table."""
     if b.points_world is None or not len(b.points_world):
         return False
-    box_bottom = float((BOX_CORNERS * b.size @ b.T_world_obj[:3, :3].T)[:, 2].min()
-                       + b.T_world_obj[2, 3])
+    T = b.T_world_obj
+    box_bottom = float(box_corners(T[:3, :3], T[:3, 3], b.size)[:, 2].min())
     return float(np.percentile(b.points_world[:, 2], 2)) > ON_TOP_M and box_bottom > ON_TOP_M
 
 

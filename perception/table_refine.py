@@ -88,6 +88,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from perception.metrics import box_corners
 from perception.preprocess import MIN_POINTS, masked_points
 from perception.table import Footprint, TablePlane, footprint
 from perception.types import PoseEstimate
@@ -357,16 +358,13 @@ def top_roundness(points: np.ndarray, plane: TablePlane) -> float:
     return float(variances[0] / max(variances[1], 1e-12))
 
 
-CORNERS = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
-
-
 def _off_table(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
                margin: float) -> bool:
     """Whether the estimate and its points both say the object is ``margin`` above the table."""
     if len(points) < MIN_POINTS:
         return False
     seen_bottom = float(np.percentile(plane.height(points), 2))
-    box_bottom = float(plane.height(CORNERS * estimate.size @ estimate.R.T + estimate.t).min())
+    box_bottom = float(plane.height(box_corners(estimate.R, estimate.t, estimate.size)).min())
     return seen_bottom > margin and box_bottom > margin
 
 

@@ -4,9 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from perception.metrics import rotation_error_deg
+from perception.metrics import box_corners, rotation_error_deg
 from perception.table_refine import (
-    CORNERS,
     TableRefineConfig,
     cut_by_border,
     refine_estimate,
@@ -235,7 +234,7 @@ def test_a_bowl_leaning_on_another_is_not_levelled(tilt_deg, levelled):
     R, t, size, points = bowl_scene(np.random.default_rng(7), upside_down=False)
     lean = turn(R[:, 0], tilt_deg)
     points = (points - t) @ lean.T + t
-    points = points - float(np.min(TABLE.height((CORNERS * size) @ (lean @ R).T + t))) * UP
+    points = points - float(np.min(TABLE.height(box_corners(lean @ R, t, size)))) * UP
     net = PoseEstimate("bowl", R, t, size, 1.0)
     out = refine_estimate(net, points, TABLE, CONFIG)
     assert (out.refinement == "upright") is levelled
