@@ -88,9 +88,24 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from perception.metrics import box_corners
 from perception.preprocess import MIN_POINTS, masked_points
 from perception.table import Footprint, TablePlane, footprint
+from perception.table_fits import (
+    TURN_OVER,
+    angle_deg,
+    centre_on_cylinder,
+    cut_by_border,
+    extend_hidden_sides,
+    flat_part_height,
+    low_enough_to_lie,
+    off_table,
+    open_side_up,
+    round_width,
+    snap_to_footprint,
+    snap_to_handle,
+    top_roundness,
+    turn_onto,
+)
 from perception.types import PoseEstimate
 from scenes.instance import LYING_CATEGORIES
 
@@ -166,7 +181,7 @@ class TableRefineConfig:
     width for a lean (`_leans`: `wide_height_ratio`, `sliver_height_ratio`)."""
     wide_height_ratio: float = 0.75
     """A bowl taken as upright whose points rise higher above the table than this times its
-    width (`_width`) is tilted against another (the generated bowls are at most 0.67 times
+    width (`round_width`) is tilted against another (the generated bowls are at most 0.67 times
     as tall as wide): it is left as the network gave it. In 160 frames of ten-object val
     piles (renderer masks) the upright case levelled 66 bowls: the 40 level ones rose at most
     0.66 times the network's width, and of the 26 tilted 16-154 deg, all levelled wrongly,
@@ -189,229 +204,12 @@ class TableRefineConfig:
     on its lid's back and is left as the network gave it."""
 
 
-TURN_OVER = np.diag([1.0, -1.0, -1.0])
-"""Half a turn about the canonical x axis: upright <-> upside down, the handle kept at +x."""
-MIDDLE_FRACTION = 0.4
-"""The middle of a footprint: within this fraction of its half width of the centre."""
-BASE_SHARE = 0.05
-"""An upturned vessel's base holds at least this share of its seen points."""
-MIN_PART_POINTS = 10
-"""Fewer points than this on a mug's body or handle: that part is taken as unseen."""
-MAX_CIRCLE_SHIFT_M = 0.03
-"""A circle fit that moves a can's centre further than this has fitted something else."""
-
-
-def turn_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(3, 3) smallest rotation that turns unit vector ``a`` onto unit vector ``b``."""
-    axis = np.cross(a, b)
-    norm = float(np.linalg.norm(axis))
-    if norm < 1e-9:
-        return np.eye(3)  # parallel; the upright test rules out antiparallel
-    angle = np.arctan2(norm, float(a @ b))
-    # Imported here: scipy.spatial costs 0.4 s, which loading a checkpoint need not pay.
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_rotvec(axis / norm * angle).as_matrix()
-
-
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
-
-
-def _snap_to_footprint(R: np.ndarray, box: Footprint, yaw_deg: float):
-    """The rectangle side nearest the estimated x, or None when none is within ``yaw_deg``.
-
-    Returns (R turned about the table normal onto that side, the x and z extents).
-    """
-    x = R[:, 0]
-    candidates = [(sign * box.axes[i], i) for i in (0, 1) for sign in (1.0, -1.0)]
-    side, i = min(candidates, key=lambda c: _angle_deg(x, c[0]))
-    if _angle_deg(x, side) > yaw_deg:
-        return None
-    return turn_onto(x, side) @ R, (box.extents[i], box.extents[1 - i])
-
-
-def _extend_hidden_sides(R: np.ndarray, t: np.ndarray, size: np.ndarray, t_network: np.ndarray,
-                         size_network: np.ndarray, ratio: float):
-    """(t, size) of a footprint box grown along x and z to the network's extent where the
-    footprint is ``ratio`` times shorter, toward the network's centre."""
-    t, size = t.copy(), size.copy()
-    for k in (0, 2):
-        if size_network[k] > ratio * size[k]:
-            axis = R[:, k]
-            toward = np.sign((t_network - t) @ axis)
-            t += toward * (size_network[k] - size[k]) / 2 * axis
-            size[k] = size_network[k]
-    return t, size
-
-
-def _in_table_plane(points: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(N, 2) coordinates of ``points`` (N, 3) along an upright box's x and z, from its centre."""
-    return (points - t) @ R[:, [0, 2]]
-
-
-def _fit_circle_centre(points: np.ndarray, centre: np.ndarray, radius: float,
-                       iterations: int = 8) -> np.ndarray | None:
-    """Centre (2,) of a circle of known ``radius`` through 2D ``points`` (N, 2), by Gauss-Newton
-    from ``centre``; points beyond 1.25 radii (the handle) are left out of each step."""
-    for _ in range(iterations):
-        offset = points - centre
-        dist = np.linalg.norm(offset, axis=1) + 1e-9
-        body = dist < 1.25 * radius
-        if body.sum() < MIN_PART_POINTS:
-            return None
-        jacobian = -offset[body] / dist[body, None]
-        centre = centre - np.linalg.lstsq(jacobian, dist[body] - radius, rcond=None)[0]
-    return centre
-
-
-def _centre_on_cylinder(R, t, size, points, plane: TablePlane, top: float):
-    """t of an upright cylinder (top ``top`` m above the table) moved in the table plane onto the
-    circle its side ``points`` lie on, or None."""
-    height = plane.height(points)
-    side = points[(height > 0.2 * top) & (height < 0.8 * top)]
-    centre = _fit_circle_centre(_in_table_plane(side, R, t), np.zeros(2), size[2] / 2)
-    if centre is None or np.linalg.norm(centre) > MAX_CIRCLE_SHIFT_M:
-        return None
-    return t + R[:, [0, 2]] @ centre
-
-
-def _snap_to_handle(R, t, size, points, plane: TablePlane, top: float,
-                    config: TableRefineConfig):
-    """(R, t) of an upright mug (rim ``top`` m above the table) turned to the handle seen in
-    ``points``, or None."""
-    x, z = R[:, 0], R[:, 2]
-    planar = _in_table_plane(points, R, t)
-    radius = size[2] / 2  # the body's diameter is the box's z extent
-    body_axis = np.array([-(size[0] - size[2]) / 2, 0.0])  # the handle shifts the box to +x
-    centre = _fit_circle_centre(planar, body_axis, radius)
-    if centre is None:
-        return None
-    offset = planar - centre
-    height = plane.height(points)
-    handle = ((np.linalg.norm(offset, axis=1) > radius + config.handle_margin_m)
-              & (height > 0.15 * top) & (height < 0.9 * top))
-    if handle.sum() < MIN_PART_POINTS:
-        return None
-    direction = offset[handle].mean(axis=0)
-    angle = np.arctan2(direction[1], direction[0])
-    if np.degrees(abs(angle)) > config.handle_deg:
-        return None
-    x_handle = np.cos(angle) * x + np.sin(angle) * z
-    body = t + centre[0] * x + centre[1] * z
-    return turn_onto(x, x_handle) @ R, body + (size[0] - size[2]) / 2 * x_handle
-
-
-def open_side_up(points: np.ndarray, plane: TablePlane, box: Footprint, diameter: float,
-                 depth: float) -> bool | None:
-    """Whether an open vessel on the table shows its inside (True: upright) or its base
-    (False: upside down) from above; None when the points do not settle it.
-
-    Upright takes most of the points over the footprint's middle low (inside); upside
-    down, nearly all of them high (a foot or a base) and a base's share of all the points.
-    (Over an upright mug's cavity the sensor's mixed pixels between the rim and the far
-    wall float at the rim's height, a few per cent of its points.) A footprint narrower
-    than half the estimated ``diameter`` (a vessel mostly hidden or cut off) settles
-    nothing.
-
-    Args:
-        points: (N, 3) its masked depth points; box: their footprint.
-        depth: the inside lies this fraction of the height below the top.
-    """
-    if float(min(box.extents)) < 0.5 * diameter:
-        return None
-    radius = MIDDLE_FRACTION * 0.5 * float(min(box.extents))
-    offset = points - box.centre
-    offset -= np.outer(offset @ plane.normal, plane.normal)
-    middle = plane.height(points[np.linalg.norm(offset, axis=1) < radius])
-    if len(middle) < MIN_PART_POINTS:
-        return None
-    inside = (1.0 - depth) * box.top
-    if np.median(middle) < inside:
-        return True
-    if np.percentile(middle, 10) > inside and len(middle) >= BASE_SHARE * len(points):
-        return False
-    return None
-
-
-VESSEL_TOP_M = 0.005
-"""A vessel's top: its points within this of the highest (98th percentile). (A mug on its
-side shows a strip of its body this deep about 4 cm wide and as long as the mug is tall.)"""
-
-
-def top_roundness(points: np.ndarray, plane: TablePlane) -> float:
-    """How round the top of ``points`` (N, 3) looks from above: the smaller over the larger
-    variance of the top's (`VESSEL_TOP_M`) footprint along its principal axes, in [0, 1].
-
-    A level vessel's top, its rim's ring or its base, spreads in both directions on the
-    table (near 1, less where part of it is hidden); the top of a mug on its side or
-    leaning on another is the highest strip of its body: a sliver (near 0). 0 with fewer
-    than `MIN_PART_POINTS` top points.
-    """
-    height = plane.height(points)
-    top = points[height > np.percentile(height, 98) - VESSEL_TOP_M]
-    if len(top) < MIN_PART_POINTS:
-        return 0.0
-    flat = top - top.mean(axis=0)
-    flat -= np.outer(flat @ plane.normal, plane.normal)
-    variances = np.linalg.eigvalsh(np.cov(flat.T))[1:]  # the normal's is 0
-    return float(variances[0] / max(variances[1], 1e-12))
-
-
-def _off_table(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
-               margin: float) -> bool:
-    """Whether the estimate and its points both say the object is ``margin`` above the table."""
-    if len(points) < MIN_POINTS:
-        return False
-    seen_bottom = float(np.percentile(plane.height(points), 2))
-    box_bottom = float(plane.height(box_corners(estimate.R, estimate.t, estimate.size)).min())
-    return seen_bottom > margin and box_bottom > margin
-
-
-def _low_enough_to_lie(points: np.ndarray, plane: TablePlane, diameter: float,
-                       margin: float) -> bool:
-    """Whether the seen points stay below what a cylinder of ``diameter`` lying on the table
-    reaches (times 1 + ``margin``); a bottle leaning on another rises above it. Too few
-    points to tell: True."""
-    if len(points) < MIN_POINTS:
-        return True
-    return float(np.percentile(plane.height(points), 98)) <= (1.0 + margin) * diameter
-
-
-FLAT_PART_M = 0.03
-"""A laptop's flat part: its points within this of its lowest (a standing lid or base
-rises above it)."""
-
-
-def flat_part_height(points: np.ndarray, plane: TablePlane) -> float:
-    """Median height (m) above the table of the flat part of a laptop's (N, 3) ``points``:
-    the top of whichever half, base or lid, lies on the table; inf without points above it."""
-    height = plane.height(points)
-    height = height[height > 0.0]  # mixed pixels on the table or beyond it are not the laptop's
-    if len(height) == 0:
-        return float("inf")
-    return float(np.median(height[height <= np.percentile(height, 1) + FLAT_PART_M]))
-
-
-def cut_by_border(mask: np.ndarray, border_px: int) -> bool:
-    """Whether (H, W) ``mask`` reaches within ``border_px`` pixels of the image's edge."""
-    b = max(1, border_px)
-    return bool(mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any())
-
-
-def _width(size: np.ndarray, box: Footprint) -> float:
-    """A round object's width (m): the network's, or its footprint's longer side where that
-    is longer (the network often makes a bowl too narrow; a footprint is cut short where the
-    object is hidden, never made longer)."""
-    return max(float(min(size[0], size[2])), float(max(box.extents)))
-
-
 def _leans(points: np.ndarray, plane: TablePlane, box: Footprint, size: np.ndarray,
            config: TableRefineConfig, cut: bool) -> bool:
     """Whether a bowl called upright leans against another: its points rise higher than a
     level bowl's would (`wide_height_ratio`), or less high but with a top that is a sliver,
     not a rim's ring (`sliver_height_ratio`; not where the image's edge cuts the rim)."""
-    height = box.top / _width(size, box)
+    height = box.top / round_width(size, box)
     return height > config.wide_height_ratio or (
         not cut and height > config.sliver_height_ratio
         and top_roundness(points, plane) < config.level_top_ratio)
@@ -425,11 +223,11 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         return estimate
     n = plane.normal
     R, t, size = estimate.R, estimate.t, estimate.size.copy()
-    if _off_table(estimate, points, plane, config.off_table_m):
+    if off_table(estimate, points, plane, config.off_table_m):
         return estimate
-    tilt = _angle_deg(R[:, 1], n)
+    tilt = angle_deg(R[:, 1], n)
     if (estimate.category in LYING_CATEGORIES and abs(90.0 - tilt) < config.lying_deg
-            and _low_enough_to_lie(points, plane, size[0], config.lying_margin)):
+            and low_enough_to_lie(points, plane, size[0], config.lying_margin)):
         y = R[:, 1] - (R[:, 1] @ n) * n
         R = turn_onto(R[:, 1], y / np.linalg.norm(y)) @ R
         t = t + (size[0] / 2 - plane.height(t)) * n
@@ -465,22 +263,23 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         return replace(estimate, R=R, t=t, size=size, refinement="upside-down")
     refinement = "upright"
     if estimate.category in config.box_categories:
-        snapped = _snap_to_footprint(R, box, config.yaw_deg)
+        snapped = snap_to_footprint(R, box, config.yaw_deg)
         if snapped is None:
             return estimate  # no side of the footprint where the box should have one
         R, (size[0], size[2]) = snapped
         t = box.centre + size[1] / 2 * n
         if estimate.category in config.hidden_side_categories:
-            t, size = _extend_hidden_sides(R, t, size, estimate.t, estimate.size,
+            t, size = extend_hidden_sides(R, t, size, estimate.t, estimate.size,
                                            config.hidden_side_ratio)
         refinement = "upright+footprint"
     elif estimate.category == "mug":
-        snapped = _snap_to_handle(R, t, size, points, plane, box.top, config)
+        snapped = snap_to_handle(R, t, size, points, plane, box.top,
+                                   config.handle_margin_m, config.handle_deg)
         if snapped is not None:
             R, t = snapped
             refinement = "upright+handle"
     elif estimate.category in config.cylinder_categories:
-        centred = _centre_on_cylinder(R, t, size, points, plane, box.top)
+        centred = centre_on_cylinder(R, t, size, points, plane, box.top)
         if centred is not None:
             t = centred
             refinement = "upright+circle"

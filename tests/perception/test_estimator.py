@@ -47,10 +47,11 @@ def test_one_bad_object_never_fails_the_batch(estimator):
     assert good.R.shape == (3, 3) and good.t.shape == (3,) and good.size.shape == (3,)
     assert good.keypoints.shape[1] == 3 and good.keypoints_nocs.shape == good.keypoints.shape
     assert np.all(np.isfinite(good.t)) and np.all(np.isfinite(good.R))
-    # The bad neighbours change nothing: the mug alone gives the same estimate.
+    # The bad neighbours change nothing: the mug alone gives the same estimate (to float32
+    # rounding: a batch of one and of two run different CPU kernels, up to 1e-4 apart here).
     alone = estimator.estimate(rgb, depth, K, [dets[0]])[0]
-    np.testing.assert_allclose(alone.t, good.t, atol=1e-5)
-    np.testing.assert_allclose(alone.R, good.R, atol=1e-5)
+    np.testing.assert_allclose(alone.t, good.t, atol=1e-3)
+    np.testing.assert_allclose(alone.R, good.R, atol=1e-3)
 
 
 def test_wrong_dtypes_and_shapes_are_named(estimator):

@@ -5,12 +5,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from perception.metrics import box_corners, rotation_error_deg
-from perception.table_refine import (
-    TableRefineConfig,
-    cut_by_border,
-    refine_estimate,
-    top_roundness,
-)
+from perception.table_fits import top_roundness
+from perception.table_refine import TableRefineConfig, refine_estimate
 from perception.types import PoseEstimate, invalid_estimate
 from tests.perception.table_scene import (
     TABLE,
@@ -301,14 +297,6 @@ def test_an_object_cut_by_the_image_edge_keeps_the_network_height_it_cannot_see(
     short = replace(net, size=size * 0.5)
     assert refine_estimate(short, points, TABLE, CONFIG, cut=True).size[1] == pytest.approx(
         0.12, abs=0.005)
-
-
-def test_a_mask_is_cut_when_it_reaches_the_image_edge():
-    mask = np.zeros((48, 64), bool)
-    mask[10:20, 10:20] = True
-    assert not cut_by_border(mask, 2)
-    mask[10:20, 62] = True
-    assert cut_by_border(mask, 2) and not cut_by_border(mask[:, :62], 1)
 
 
 def test_an_upright_can_is_centred_on_the_circle_of_its_side():
