@@ -59,6 +59,9 @@ class DetectorDataConfig:
     """Apply the sensor models (depth noise, RGB exposure and noise)."""
     textures: bool = True
     """Textured objects, tables and floors."""
+    first_frame: int = 0
+    """Index of the first frame: a folder that adds to another starts past its last frame, so
+    that its scenes (seeded by frame index) are new ones."""
 
 
 def detector_viewpoint(rng: np.random.Generator) -> np.ndarray:
@@ -80,7 +83,10 @@ def shard_path(out: Path, index: int) -> Path:
 def generate_detector_frames(config: DetectorDataConfig, out: str | Path, progress: bool = True,
                              parallelism: Parallelism = Parallelism()) -> list[Path]:
     """Renders ``config.frames`` frames into shards under ``out``, skipping complete ones."""
-    out = open_data_folder(out, {"format": FORMAT, **asdict(config)})
+    meta = {"format": FORMAT, **asdict(config)}
+    if config.first_frame == 0:
+        del meta["first_frame"]  # folders written before the option began at frame 0
+    out = open_data_folder(out, meta)
     paths = [shard_path(out, k) for k in range(-(-config.frames // config.frames_per_shard))]
     render_missing_shards(render_detector_shard, config, out, paths, _complete,
                           f"gen-data detector {config.split}", progress, parallelism)
@@ -92,7 +98,9 @@ def render_detector_shard(config: DetectorDataConfig, out: str, k: int) -> int:
     from perception.detector_net import downsample
 
     rows: dict[str, list] = {name: [] for name in ARRAYS}
-    for frame, world, view in iter_frames(config.split, shard_frames(config, k),
+    local = shard_frames(config, k)
+    frames = range(config.first_frame + local.start, config.first_frame + local.stop)
+    for frame, world, view in iter_frames(config.split, frames,
                                           config.views_per_scene, config.max_objects,
                                           config.depth_noise, config.textures, config.layout,
                                           viewpoint=detector_viewpoint):

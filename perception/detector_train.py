@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import signal
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -134,10 +135,14 @@ def validate_detector(net: DetectorNet, arrays: dict[str, np.ndarray], frames: i
     return acc.summary()
 
 
-def train_detector(config: DetectorTrainConfig, data: str | Path, out: str | Path,
+def train_detector(config: DetectorTrainConfig, data: str | Path | Sequence[str | Path],
+                   out: str | Path,
                    val: str | Path | None = None, progress: bool = True,
                    command: str = "", init: str | Path | None = None) -> Path:
     """Trains (or resumes) a detector run in ``out``; returns its last checkpoint folder.
+
+    ``data``: a detector-frames folder, or several whose frames train as one set (a folder
+    of pile frames beside a mixed one gives piles a larger share of the steps).
 
     ``init``: a detector checkpoint folder whose weights a new run starts from (its
     optimizer state and schedule are not taken); a run that resumes ignores it."""
@@ -145,7 +150,10 @@ def train_detector(config: DetectorTrainConfig, data: str | Path, out: str | Pat
     torch.manual_seed(config.seed)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    arrays = load_detector_frames(data)
+    folders = [data] if isinstance(data, str | Path) else list(data)
+    shards = [load_detector_frames(folder) for folder in folders]
+    arrays = {name: np.concatenate([s[name] for s in shards]) for name in shards[0]}
+    del shards
     targets = _targets(arrays)
     rgb = torch.from_numpy(arrays["rgb"])
     depth = torch.from_numpy(arrays["depth"])

@@ -35,6 +35,9 @@ class GenData(WorldFlags, ParallelFlags):
     pile)."""
     max_objects: int = 6
     """Scenes hold 1 to this many objects (at most 12)."""
+    first_frame: int = 0
+    """Detector frames only: index of the first frame (new scenes for a folder that adds to
+    another: start it past that one's --frames)."""
 
     def run(self) -> None:
         from perception.data import GenConfig, generate
@@ -43,6 +46,9 @@ class GenData(WorldFlags, ParallelFlags):
             raise UserError(f"--frames must be at least 1, got {self.frames}")
         if not 1 <= self.max_objects <= 12:
             raise UserError(f"--max-objects must be 1-12, got {self.max_objects}")
+        if self.first_frame < 0 or (self.first_frame and self.target != "detector"):
+            raise UserError(f"--first-frame must be 0 or more, and only with --target detector;"
+                            f" got {self.first_frame} with --target {self.target}")
         parallelism = self.parallelism()  # checks --workers before anything is written
         start = time.perf_counter()
         if self.target == "detector":
@@ -51,7 +57,8 @@ class GenData(WorldFlags, ParallelFlags):
             config = DetectorDataConfig(
                 split=self.split, frames=self.frames, views_per_scene=self.views_per_scene,
                 max_objects=self.max_objects, layout=self.layout,
-                depth_noise=self.depth_noise, textures=self.textures)
+                depth_noise=self.depth_noise, textures=self.textures,
+                first_frame=self.first_frame)
             shards = generate_detector_frames(config, self.out, parallelism=parallelism)
             print(f"{len(shards)} shards of {self.split} detector frames in {self.out}"
                   f" ({time.perf_counter() - start:.0f} s)")

@@ -14,8 +14,8 @@ class TrainDetector:
     """Train the RGB-D instance detector on `gen-data --target detector` frames (resumes
     when RUN holds a run)."""
 
-    data: Path
-    """Folder of training frames (gen-data --target detector)."""
+    data: tuple[Path, ...]
+    """Folders of training frames (gen-data --target detector); several train as one set."""
     out: Path
     """Run folder: last/ checkpoint, train_state.pt, log.csv, val.csv."""
     val: Path | None = None
@@ -48,7 +48,7 @@ class TrainDetector:
                 raise UserError(f"{name} must be at least 1, got {value}")
         if not self.lr > 0 or not self.width > 0:
             raise UserError(f"--lr and --width must be positive, got {self.lr}, {self.width}")
-        for folder in (self.data, self.val):
+        for folder in (*self.data, self.val):
             if folder is not None:
                 shards = sorted(Path(folder).glob("frames_*.npz"))
                 if not shards:

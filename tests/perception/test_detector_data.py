@@ -55,3 +55,14 @@ def test_other_settings_in_the_same_folder_are_refused(detector_frames, tmp_path
 def test_an_empty_folder_is_named(tmp_path):
     with pytest.raises(BadShard, match="gen-data --target detector"):
         load_detector_frames(tmp_path)
+
+
+def test_a_folder_that_starts_past_frame_0_renders_those_frames(detector_frames, tmp_path):
+    config = DetectorDataConfig(split="val", frames=3, views_per_scene=3, frames_per_shard=3,
+                                max_objects=5, first_frame=3)
+    generate_detector_frames(config, tmp_path / "later", progress=False)
+    later = load_detector_frames(tmp_path / "later")
+    original = load_detector_shard(detector_frames / "frames_00001.npz")  # frames 3-5
+    assert list(later["frame"]) == [3, 4, 5]
+    for k in later:
+        np.testing.assert_array_equal(later[k], original[k])

@@ -55,3 +55,15 @@ def test_a_new_run_can_start_from_another_runs_weights(detector_frames, tmp_path
     with pytest.raises(UserError, match="--width 0.25"):
         train_detector(replace(config, width=0.5), detector_frames, tmp_path / "wide",
                        progress=False, init=first)
+
+
+def test_several_frame_folders_train_as_one_set(detector_frames, tmp_path):
+    import shutil
+
+    extra = tmp_path / "extra"
+    extra.mkdir()
+    shutil.copy(detector_frames / "frames_00000.npz", extra / "frames_00000.npz")
+    config = DetectorTrainConfig(steps=2, batch_size=2, crop=(96, 128), width=0.25)
+    last = train_detector(config, [detector_frames, extra], tmp_path / "run", progress=False)
+    _, meta = load_detector_checkpoint(last)
+    assert meta["info"]["frames_available"] == 6 + 3

@@ -31,3 +31,13 @@ def test_gen_data_writes_detector_frames(tmp_path):
                  "--views-per-scene", "2", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["frames_00000.npz", "meta.json"]
     assert json.loads((out / "meta.json").read_text())["format"] == "detector-frames-1"
+
+
+def test_gen_data_refuses_a_first_frame_it_cannot_use(tmp_path, capsys):
+    for args in (["--target", "pose", "--first-frame", "8"],
+                 ["--target", "detector", "--first-frame", "-1"]):
+        capsys.readouterr()
+        assert main(["gen-data", "--out", str(tmp_path / "out"), *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "--first-frame must be 0 or more" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
