@@ -153,3 +153,17 @@ def load_detector_frames(folder: str | Path) -> dict[str, np.ndarray]:
                        " `inkl-grasp gen-data --target detector --out`")
     shards = [load_detector_shard(p) for p in paths]
     return {name: np.concatenate([s[name] for s in shards]) for name in ARRAYS}
+
+
+def frame_indices(folder: str | Path) -> np.ndarray:
+    """The frame indices of every shard of a detector-frames folder, in shard order (only
+    that array of each shard is read); `BadShard` when a shard is damaged."""
+    indices = [np.zeros(0, np.int64)]
+    for path in sorted(Path(folder).glob("frames_*.npz")):
+        try:
+            with np.load(path) as data:
+                indices.append(data["frame"])
+        except (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError) as err:
+            raise BadShard(f"shard {path} is cut off or corrupted ({err}); delete it and rerun"
+                           " gen-data --target detector") from err
+    return np.concatenate(indices)

@@ -15,6 +15,7 @@ the val frames.
 
 from __future__ import annotations
 
+import itertools
 import signal
 import time
 from collections.abc import Sequence
@@ -32,7 +33,7 @@ from perception.detector import (
     load_detector_checkpoint,
     save_detector_checkpoint,
 )
-from perception.detector_data import load_detector_frames
+from perception.detector_data import frame_indices, load_detector_frames
 from perception.detector_net import DetectorNet, network_input
 from perception.detector_targets import augment_batch, frame_targets
 from perception.devices import autocast
@@ -135,6 +136,19 @@ def validate_detector(net: DetectorNet, arrays: dict[str, np.ndarray], frames: i
     return acc.summary()
 
 
+def check_distinct_frames(folders: Sequence[str | Path]) -> None:
+    """`UserError` where two detector-frames folders hold the same frame index: the same
+    scene's seed (a copy of the frame, or the same objects laid out again), which
+    `gen-data --first-frame` avoids. Reads only the shards' frame indices."""
+    frames = [frame_indices(folder) for folder in folders]
+    for i, j in itertools.combinations(range(len(folders)), 2):
+        shared = np.intersect1d(frames[i], frames[j])
+        if len(shared):
+            raise UserError(f"{folders[i]} and {folders[j]} both hold frames {shared.min()}-"
+                            f"{shared.max()} (the same scenes); render the second with"
+                            f" gen-data --first-frame {frames[i].max() + 1}")
+
+
 def train_detector(config: DetectorTrainConfig, data: str | Path | Sequence[str | Path],
                    out: str | Path,
                    val: str | Path | None = None, progress: bool = True,
@@ -148,12 +162,13 @@ def train_detector(config: DetectorTrainConfig, data: str | Path | Sequence[str 
     optimizer state and schedule are not taken); a run that resumes ignores it."""
     torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     folders = [data] if isinstance(data, str | Path) else list(data)
+    check_distinct_frames(folders)
     shards = [load_detector_frames(folder) for folder in folders]
     arrays = {name: np.concatenate([s[name] for s in shards]) for name in shards[0]}
     del shards
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     targets = _targets(arrays)
     rgb = torch.from_numpy(arrays["rgb"])
     depth = torch.from_numpy(arrays["depth"])

@@ -39,7 +39,11 @@ class TrainDetector:
 
     def run(self) -> None:
         from perception.detector_data import load_detector_shard
-        from perception.detector_train import DetectorTrainConfig, train_detector
+        from perception.detector_train import (
+            DetectorTrainConfig,
+            check_distinct_frames,
+            train_detector,
+        )
         from scenes.files import ensure_writable_dir
 
         for name, value in (("--steps", self.steps), ("--batch-size", self.batch_size),
@@ -59,6 +63,7 @@ class TrainDetector:
             from perception.detector import load_detector_checkpoint
 
             load_detector_checkpoint(self.init)
+        check_distinct_frames(self.data)
         ensure_writable_dir(self.out)
         config = DetectorTrainConfig(steps=self.steps, batch_size=self.batch_size, lr=self.lr,
                                      width=self.width, threads=self.threads, seed=self.seed,

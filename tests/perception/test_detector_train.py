@@ -60,10 +60,20 @@ def test_a_new_run_can_start_from_another_runs_weights(detector_frames, tmp_path
 def test_several_frame_folders_train_as_one_set(detector_frames, tmp_path):
     import shutil
 
-    extra = tmp_path / "extra"
-    extra.mkdir()
-    shutil.copy(detector_frames / "frames_00000.npz", extra / "frames_00000.npz")
+    from perception.detector_data import DetectorDataConfig, generate_detector_frames
+    from scenes.errors import UserError
+
+    later = tmp_path / "later"
+    generate_detector_frames(DetectorDataConfig(split="val", frames=3, views_per_scene=3,
+                                                max_objects=2, first_frame=6), later,
+                             progress=False)
     config = DetectorTrainConfig(steps=2, batch_size=2, crop=(96, 128), width=0.25)
-    last = train_detector(config, [detector_frames, extra], tmp_path / "run", progress=False)
+    last = train_detector(config, [detector_frames, later], tmp_path / "run", progress=False)
     _, meta = load_detector_checkpoint(last)
     assert meta["info"]["frames_available"] == 6 + 3
+    copy = tmp_path / "copy"  # frames 0-2 again: the same scenes twice
+    copy.mkdir()
+    shutil.copy(detector_frames / "frames_00000.npz", copy / "frames_00000.npz")
+    with pytest.raises(UserError, match="both hold frames 0-2.*--first-frame 6"):
+        train_detector(config, [detector_frames, copy], tmp_path / "run2", progress=False)
+    assert not (tmp_path / "run2").exists()  # refused before anything is written

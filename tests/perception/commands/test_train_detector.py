@@ -16,7 +16,8 @@ def test_bad_input_is_one_line_and_exit_2(detector_frames, tmp_path, capsys):
     empty.mkdir()
     cases = [(["--data", str(empty)], "holds no detector frames"),
              (["--data", str(detector_frames), "--steps", "0"], "--steps must be at least 1"),
-             (["--data", str(detector_frames), "--lr", "0"], "must be positive")]
+             (["--data", str(detector_frames), "--lr", "0"], "must be positive"),
+             (["--data", str(detector_frames), str(detector_frames)], "both hold frames 0-5")]
     for args, message in cases:
         capsys.readouterr()
         assert main(["train-detector", "--out", str(tmp_path / "run"), *args]) == 2
