@@ -16,6 +16,7 @@ shard is written whole or not at all, and a rerun skips complete shards.
 from __future__ import annotations
 
 import zipfile
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -127,16 +128,18 @@ def _complete(path: Path) -> bool:
         return False
 
 
-def load_detector_shard(path: str | Path) -> dict[str, np.ndarray]:
-    """The arrays of one shard: rgb (F, h, w, 3) uint8, depth (F, h, w) float16 metres,
-    instances (F, h, w) uint8 (object id + 1, 0 = none), semantic (F, h, w) uint8
-    (category id + 1, 0 = background), frame (F,); `BadShard` when it is damaged."""
+def load_detector_shard(path: str | Path, names: tuple[str, ...] = ARRAYS
+                        ) -> dict[str, np.ndarray]:
+    """The arrays ``names`` of one shard (only those are read): rgb (F, h, w, 3) uint8, depth
+    (F, h, w) float16 metres, instances (F, h, w) uint8 (object id + 1, 0 = none), semantic
+    (F, h, w) uint8 (category id + 1, 0 = background), frame (F,); `BadShard` when it is
+    damaged."""
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(path)
     try:
         with np.load(path) as data:
-            arrays = {name: data[name] for name in ARRAYS}
+            arrays = {name: data[name] for name in names}
     except (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError) as err:
         raise BadShard(f"shard {path} is cut off or corrupted ({err}); delete it and rerun"
                        " gen-data --target detector") from err
@@ -145,25 +148,15 @@ def load_detector_shard(path: str | Path) -> dict[str, np.ndarray]:
     return arrays
 
 
-def load_detector_frames(folder: str | Path) -> dict[str, np.ndarray]:
-    """Every shard of a detector-frames folder, concatenated in shard order."""
-    paths = sorted(Path(folder).glob("frames_*.npz"))
-    if not paths:
-        raise BadShard(f"no detector frames in {folder}; write them with"
-                       " `inkl-grasp gen-data --target detector --out`")
-    shards = [load_detector_shard(p) for p in paths]
-    return {name: np.concatenate([s[name] for s in shards]) for name in ARRAYS}
-
-
-def frame_indices(folder: str | Path) -> np.ndarray:
-    """The frame indices of every shard of a detector-frames folder, in shard order (only
-    that array of each shard is read); `BadShard` when a shard is damaged."""
-    indices = [np.zeros(0, np.int64)]
-    for path in sorted(Path(folder).glob("frames_*.npz")):
-        try:
-            with np.load(path) as data:
-                indices.append(data["frame"])
-        except (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError) as err:
-            raise BadShard(f"shard {path} is cut off or corrupted ({err}); delete it and rerun"
-                           " gen-data --target detector") from err
-    return np.concatenate(indices)
+def load_detector_frames(folders: str | Path | Sequence[str | Path],
+                         names: tuple[str, ...] = ARRAYS) -> dict[str, np.ndarray]:
+    """Every shard of a detector-frames folder (or of several, one after another),
+    concatenated in shard order; only the arrays ``names`` are read."""
+    shards = []
+    for folder in [folders] if isinstance(folders, str | Path) else folders:
+        paths = sorted(Path(folder).glob("frames_*.npz"))
+        if not paths:
+            raise BadShard(f"no detector frames in {folder}; write them with"
+                           " `inkl-grasp gen-data --target detector --out`")
+        shards += [load_detector_shard(p, names) for p in paths]
+    return {name: np.concatenate([s[name] for s in shards]) for name in names}

@@ -33,7 +33,7 @@ from perception.detector import (
     load_detector_checkpoint,
     save_detector_checkpoint,
 )
-from perception.detector_data import frame_indices, load_detector_frames
+from perception.detector_data import load_detector_frames
 from perception.detector_net import DetectorNet, network_input
 from perception.detector_targets import augment_batch, frame_targets
 from perception.devices import autocast
@@ -140,7 +140,7 @@ def check_distinct_frames(folders: Sequence[str | Path]) -> None:
     """`UserError` where two detector-frames folders hold the same frame index: the same
     scene's seed (a copy of the frame, or the same objects laid out again), which
     `gen-data --first-frame` avoids. Reads only the shards' frame indices."""
-    frames = [frame_indices(folder) for folder in folders]
+    frames = [load_detector_frames(folder, ("frame",))["frame"] for folder in folders]
     for i, j in itertools.combinations(range(len(folders)), 2):
         shared = np.intersect1d(frames[i], frames[j])
         if len(shared):
@@ -164,9 +164,7 @@ def train_detector(config: DetectorTrainConfig, data: str | Path | Sequence[str 
     torch.manual_seed(config.seed)
     folders = [data] if isinstance(data, str | Path) else list(data)
     check_distinct_frames(folders)
-    shards = [load_detector_frames(folder) for folder in folders]
-    arrays = {name: np.concatenate([s[name] for s in shards]) for name in shards[0]}
-    del shards
+    arrays = load_detector_frames(folders)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     targets = _targets(arrays)
