@@ -2,6 +2,7 @@
 
     python -m benchmarks.clutter                                   # packed 5, pile 5, pile 10
     python -m benchmarks.clutter --rows pile:10 --rounds 20 --estimators inkl-pose,oracle
+    python -m benchmarks.clutter --rows pile:10 --estimators inkl-pose --out pile10.json
 
 Each round (VGN's protocol, `grasping.episode.Episode.clear`) clears one
 scene of test-split instances in the world users see (textured, the sensor
@@ -11,7 +12,8 @@ out of the arm's reach) is replaced by the next seed not yet drawn, so every
 row has its R rounds (`rounds_per_row`); the table names the seeds replaced. GSR =
 successes / attempts over all rounds of a row, DR = objects removed /
 objects, averaged over rounds; attempts per round and why rounds stopped are
-printed beside them, and each rate's standard error over rounds (`round_standard_errors`):
+printed beside them, and each rate's standard error over rounds (`round_standard_errors`);
+``--out`` keeps every round's attempts, each with its reason, grasp and perception:
 20 rounds of 5- or 10-object piles leave DR 7-9 points of it, so two commits' rows differ
 by chance by that much, and two sets of 20 seeds by more (seeds 0-19 and 100-119, README).
 """
@@ -23,8 +25,10 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import time  # noqa: E402
 from collections import Counter  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -34,6 +38,7 @@ from benchmarks.flags import (  # noqa: E402
     parse_rows,
     world_and_parallelism,
 )
+from scenes.files import atomic_write_text  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
 from sim.parallel import run_tasks  # noqa: E402
 
@@ -112,6 +117,16 @@ def row_table(results: dict, unbuilt: dict) -> str:
     return "\n".join(lines)
 
 
+def rounds_json(results: dict, unbuilt: dict) -> list[dict]:
+    """Every row's rounds as JSON: one entry per (layout, objects, estimator) with the
+    seeds not built and, per round, its seed, summary and attempts (`PickResult.to_json`)."""
+    return [{"layout": layout, "objects": n, "estimator": name,
+             "unbuilt_seeds": unbuilt.get((layout, n), []),
+             "rounds": [{"seed": seed, **r.summary(), "attempts": [a.to_json() for a in r.attempts]}
+                        for seed, r in seed_rounds]}
+            for (layout, n, name), seed_rounds in results.items()]
+
+
 def rounds_per_row(rows: list[tuple[str, int]], names: list[str], first_seed: int,
                    rounds: int, run_wave, max_seeds: int | None = None
                    ) -> tuple[dict, dict, int]:
@@ -169,8 +184,13 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=0,
                         help="the first scene seed of every row (others measure held-out scenes)")
     parser.add_argument("--estimators", default="inkl-pose,inkl-pose-network,oracle,geometric")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="also write every round's attempts, with their reasons, as JSON")
     add_world_and_parallel_flags(parser)
     args = parser.parse_args()
+    if args.out is not None and not args.out.parent.is_dir():
+        parser.error(f"--out {args.out}: folder {args.out.parent} does not exist; create it"
+                     " or write elsewhere")
     flags, parallelism, world = world_and_parallelism(args, "benchmarks.clutter")
     rows = parse_rows(args.rows, "benchmarks.clutter")
     names = args.estimators.split(",")
@@ -193,6 +213,9 @@ def main() -> None:
     print("\nFailed attempts by reason:")
     for key, counter in reasons.items():
         print(f"- {key[0]} {key[1]}, {key[2]}: {dict(counter) or 'none'}")
+    if args.out is not None:
+        atomic_write_text(args.out, json.dumps(rounds_json(results, unbuilt), indent=1))
+        print(f"\nEvery attempt: {args.out}")
 
 
 if __name__ == "__main__":

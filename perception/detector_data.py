@@ -151,12 +151,31 @@ def load_detector_shard(path: str | Path, names: tuple[str, ...] = ARRAYS
 def load_detector_frames(folders: str | Path | Sequence[str | Path],
                          names: tuple[str, ...] = ARRAYS) -> dict[str, np.ndarray]:
     """Every shard of a detector-frames folder (or of several, one after another),
-    concatenated in shard order; only the arrays ``names`` are read."""
-    shards = []
+    concatenated in shard order; only the arrays ``names`` are read.
+
+    The arrays are allocated once, from the shards' frame counts, and each shard is copied
+    in as it is read: 16,000 frames are 8.6 GB, which `np.concatenate` of the shards would
+    hold twice at its peak."""
+    paths = []
     for folder in [folders] if isinstance(folders, str | Path) else folders:
-        paths = sorted(Path(folder).glob("frames_*.npz"))
-        if not paths:
+        found = sorted(Path(folder).glob("frames_*.npz"))
+        if not found:
             raise BadShard(f"no detector frames in {folder}; write them with"
                            " `inkl-grasp gen-data --target detector --out`")
-        shards += [load_detector_shard(p, names) for p in paths]
-    return {name: np.concatenate([s[name] for s in shards]) for name in names}
+        paths += found
+    counts = [len(load_detector_shard(p, ("frame",))["frame"]) for p in paths]
+    arrays: dict[str, np.ndarray] = {}
+    start = 0
+    for path, count in zip(paths, counts, strict=True):
+        shard = load_detector_shard(path, names)
+        if not arrays:
+            arrays = {name: np.empty((sum(counts),) + a.shape[1:], a.dtype)
+                      for name, a in shard.items()}
+        for name, a in shard.items():
+            if a.shape != (count,) + arrays[name].shape[1:]:
+                raise BadShard(f"shard {path}: {name} of shape {a.shape}, where {count}"
+                               f" frames of {arrays[name].shape[1:]} (the first shard's) were"
+                               " expected; render a training set at one resolution")
+            arrays[name][start:start + count] = a
+        start += count
+    return arrays

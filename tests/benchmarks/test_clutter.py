@@ -1,9 +1,11 @@
+import json
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from benchmarks.clutter import round_standard_errors, rounds_per_row, row_table
+from benchmarks.clutter import round_standard_errors, rounds_json, rounds_per_row, row_table
+from grasping.report import ClearingRound, PickResult
 
 
 def fake_round(removed: int, attempts: int, n: int):
@@ -60,3 +62,17 @@ def test_standard_errors_are_zero_where_rounds_agree_and_grow_as_they_spread():
 
 def test_a_single_round_has_no_standard_error():
     assert round_standard_errors(np.array([3]), np.array([4]), np.array([5])) == (0.0, 0.0)
+
+
+def test_rounds_json_keeps_every_attempt_with_its_reason_and_the_unbuilt_seeds():
+    attempts = [PickResult(3, "mug", False, "collision", grasp={"source": "seen-top"}),
+                PickResult(3, "mug", True, "", clean=True)]
+    results = {("pile", 10, "inkl-pose"): [(7, ClearingRound(7, 10, attempts, "no grasp found"))]}
+    (row,) = json.loads(json.dumps(rounds_json(results, {("pile", 10): [4]})))
+    assert (row["layout"], row["objects"], row["estimator"], row["unbuilt_seeds"]) == \
+        ("pile", 10, "inkl-pose", [4])
+    (round_,) = row["rounds"]
+    assert (round_["seed"], round_["removed"], round_["gsr"], round_["dr"]) == (7, 1, 0.5, 0.1)
+    assert round_["stopped"] == "no grasp found"
+    assert [a["reason"] for a in round_["attempts"]] == ["collision", ""]
+    assert round_["attempts"][0]["grasp"] == {"source": "seen-top"}

@@ -66,3 +66,26 @@ def test_a_folder_that_starts_past_frame_0_renders_those_frames(detector_frames,
     assert list(later["frame"]) == [3, 4, 5]
     for k in later:
         np.testing.assert_array_equal(later[k], original[k])
+
+
+def test_several_folders_load_as_their_shards_in_order(detector_frames, tmp_path):
+    import shutil
+
+    shutil.copytree(detector_frames, tmp_path / "again")
+    both = load_detector_frames([detector_frames, tmp_path / "again"], ("depth", "frame"))
+    shards = [load_detector_shard(detector_frames / f"frames_0000{k}.npz", ("depth", "frame"))
+              for k in (0, 1)] * 2
+    for name in ("depth", "frame"):
+        np.testing.assert_array_equal(both[name], np.concatenate([s[name] for s in shards]))
+
+
+def test_a_shard_of_another_resolution_is_named(detector_frames, tmp_path):
+    import shutil
+
+    out = tmp_path / "frames"
+    shutil.copytree(detector_frames, out)
+    shard = load_detector_shard(out / "frames_00001.npz")
+    np.savez(out / "frames_00001.npz", **{k: v[:, ::2] if v.ndim > 1 else v
+                                          for k, v in shard.items()})
+    with pytest.raises(BadShard, match="frames_00001.npz: rgb of shape .3, 120, 320, 3."):
+        load_detector_frames(out)
