@@ -90,6 +90,9 @@ def main() -> None:
                      f" {summary['detections']} detections; category correct on"
                      f" {summary['category_accuracy']:.1f} % of {summary['matched']} matched;"
                      f" {np.median(times):.0f} ms median, {np.mean(times):.0f} ms mean a frame")
+        if summary["confusions"]:
+            stats.append("  taken for another category: " + ", ".join(
+                f"{truth} as {seen} {n}" for truth, seen, n in summary["confusions"][:8]))
     print(f"# Detector benchmark ({detector.checkpoint}; test split, textured, sensor noise,"
           f" 640x480, {args.threads} threads)\n")
     print(table(rows))

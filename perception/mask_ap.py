@@ -5,13 +5,15 @@ detections (mask, category, score); `summary` runs COCOeval once over all of
 them and reads AP at IoU 0.50 and 0.75 per category (101-point interpolated
 precision, up to 100 detections per frame, all object sizes) and their mean.
 Beside it, the share of matched detections (IoU >= 0.5 with an object of any
-category) whose category is right: the category accuracy of the issue.
+category) whose category is right: the category accuracy of the issue, and
+which categories the wrong ones were taken for.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+from collections import Counter
 
 import numpy as np
 
@@ -48,6 +50,8 @@ class MaskAPAccumulator:
         self.detections: list[dict] = []
         self.matched = 0
         self.category_correct = 0
+        self.confusions: Counter[tuple[str, str]] = Counter()
+        """(true category, detected category) of each matched detection that named another."""
 
     def add(self, truth_masks: list[np.ndarray], truth_categories: list[str],
             detections: list[Detection], min_area: int = 0) -> None:
@@ -82,10 +86,13 @@ class MaskAPAccumulator:
             if i >= 0:
                 self.matched += 1
                 self.category_correct += detections[i].category == categories[k]
+                if detections[i].category != categories[k]:
+                    self.confusions[(categories[k], detections[i].category)] += 1
 
     def summary(self) -> dict:
         """``ap50``/``ap75`` per category and mean (percent), ``category_accuracy``
-        (percent of matched detections), and the counts."""
+        (percent of matched detections), ``confusions`` ((true, detected, count), most
+        frequent first), and the counts."""
         from pycocotools.coco import COCO
         from pycocotools.cocoeval import COCOeval
 
@@ -94,7 +101,8 @@ class MaskAPAccumulator:
                      "objects": sum(not t["iscrowd"] for t in self.truths),
                      "detections": len(self.detections),
                      "category_accuracy": 100.0 * self.category_correct / max(1, self.matched),
-                     "matched": self.matched, "per_category": {}}
+                     "matched": self.matched, "per_category": {},
+                     "confusions": [(t, d, n) for (t, d), n in self.confusions.most_common()]}
         if not present:
             return {**out, "ap50": float("nan"), "ap75": float("nan")}
         if not self.detections:  # nothing detected: every category's AP is 0

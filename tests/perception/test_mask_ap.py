@@ -19,7 +19,7 @@ def test_perfect_detections_score_100_and_every_category_right():
     s = acc.summary()
     assert s["ap50"] == 100.0 and s["ap75"] == 100.0
     assert s["category_accuracy"] == 100.0 and s["matched"] == 6
-    assert set(s["per_category"]) == {"can", "mug"}
+    assert set(s["per_category"]) == {"can", "mug"} and s["confusions"] == []
 
 
 def test_a_missed_object_a_wrong_category_and_a_loose_mask_cost_what_they_should():
@@ -33,6 +33,7 @@ def test_a_missed_object_a_wrong_category_and_a_loose_mask_cost_what_they_should
     assert s["per_category"]["can"]["ap75"] < s["per_category"]["can"]["ap50"]
     assert s["per_category"]["mug"]["ap50"] == 0.0  # found only as a bowl
     assert s["category_accuracy"] == 100 * 2 / 3
+    assert s["confusions"] == [("mug", "bowl", 1)]
 
 
 def test_tiny_objects_are_ignored_and_an_empty_run_scores_zero():
