@@ -12,7 +12,8 @@ out of the arm's reach) is replaced by the next seed not yet drawn, so every
 row has its R rounds (`rounds_per_row`); the table names the seeds replaced. GSR =
 successes / attempts over all rounds of a row, DR = objects removed /
 objects, averaged over rounds; attempts per round and why rounds stopped are
-printed beside them, and each rate's standard error over rounds (`round_standard_errors`);
+printed beside them, with what the rounds left on the table, and each rate's standard
+error over rounds (`round_standard_errors`);
 ``--out`` keeps every round's attempts, each with its reason, grasp and perception:
 20 rounds of 5- or 10-object piles leave DR 7-9 points of it, so two commits' rows differ
 by chance by that much, and two sets of 20 seeds by more (seeds 0-19 and 100-119, README).
@@ -117,6 +118,18 @@ def row_table(results: dict, unbuilt: dict) -> str:
     return "\n".join(lines)
 
 
+def left_summary(rounds: list) -> str:
+    """What the rounds left on the table (`ClearingRound.left`): how many objects, how many
+    of them the last perception did not see, how many were tried and failed, by category."""
+    left = [o for r in rounds for o in r.left]
+    if not left:
+        return "nothing"
+    by_category = Counter(o["category"] for o in left)
+    return (f"{len(left)} objects, {sum(not o['seen'] for o in left)} unseen by the last"
+            f" perception, {sum(o['failed'] > 0 for o in left)} tried and failed; "
+            + ", ".join(f"{c} {n}" for c, n in by_category.most_common()))
+
+
 def rounds_json(results: dict, unbuilt: dict) -> list[dict]:
     """Every row's rounds as JSON: one entry per (layout, objects, estimator) with the
     seeds not built and, per round, its seed, summary and attempts (`PickResult.to_json`)."""
@@ -213,6 +226,9 @@ def main() -> None:
     print("\nFailed attempts by reason:")
     for key, counter in reasons.items():
         print(f"- {key[0]} {key[1]}, {key[2]}: {dict(counter) or 'none'}")
+    print("\nLeft on the table when the rounds stopped:")
+    for key, seed_rounds in results.items():
+        print(f"- {key[0]} {key[1]}, {key[2]}: {left_summary([r for _, r in seed_rounds])}")
     if args.out is not None:
         atomic_write_text(args.out, json.dumps(rounds_json(results, unbuilt), indent=1))
         print(f"\nEvery attempt: {args.out}")

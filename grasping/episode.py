@@ -336,7 +336,12 @@ class Episode:
             if len(attempts) >= 2 and not (attempts[-1].success or attempts[-2].success):
                 stopped = "two failures in a row"
                 break
-        return ClearingRound(self.seed, n, attempts, stopped)
+        categories = {o.id: o.category for o in self.world.objects}
+        still_on_table = [{"object_id": i, "category": categories[i],
+                           "seen": i in self.last_beliefs,
+                           "failed": sum(a.object_id == i for a in attempts)}
+                          for i in self.on_table()]
+        return ClearingRound(self.seed, n, attempts, stopped, still_on_table)
 
     def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict
                          ) -> PickResult | None:

@@ -38,6 +38,10 @@ class ClearingRound:
     stopped: str
     """"table clear", "no grasp found", "nothing detected" (the detector found no object
     left on the table), "two failures in a row" or "attempt limit"."""
+    left: list[dict] = field(default_factory=list)
+    """The objects still on the table when it stopped: ``{"object_id", "category", "seen"
+    (an estimate of it came out of the round's last perception), "failed" (attempts on it
+    that failed)}``."""
 
     @property
     def removed(self) -> int:
@@ -55,7 +59,7 @@ class ClearingRound:
 
     def summary(self) -> dict:
         return {**summary(self.attempts), "objects": self.objects, "removed": self.removed,
-                "gsr": self.gsr, "dr": self.dr, "stopped": self.stopped}
+                "gsr": self.gsr, "dr": self.dr, "stopped": self.stopped, "left": self.left}
 
 
 def summary(results: list[PickResult]) -> dict:

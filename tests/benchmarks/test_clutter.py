@@ -4,7 +4,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from benchmarks.clutter import round_standard_errors, rounds_json, rounds_per_row, row_table
+from benchmarks.clutter import (
+    left_summary,
+    round_standard_errors,
+    rounds_json,
+    rounds_per_row,
+    row_table,
+)
 from grasping.report import ClearingRound, PickResult
 
 
@@ -76,3 +82,15 @@ def test_rounds_json_keeps_every_attempt_with_its_reason_and_the_unbuilt_seeds()
     assert round_["stopped"] == "no grasp found"
     assert [a["reason"] for a in round_["attempts"]] == ["collision", ""]
     assert round_["attempts"][0]["grasp"] == {"source": "seen-top"}
+
+
+def test_left_summary_counts_unseen_and_failed_objects_by_category():
+    left = [{"object_id": 1, "category": "bowl", "seen": False, "failed": 0},
+            {"object_id": 2, "category": "bowl", "seen": True, "failed": 1},
+            {"object_id": 5, "category": "mug", "seen": True, "failed": 0}]
+    rounds = [ClearingRound(0, 5, [], "no grasp found", left[:2]),
+              ClearingRound(1, 5, [], "two failures in a row", left[2:]),
+              ClearingRound(2, 5, [], "table clear")]
+    assert left_summary(rounds) == ("3 objects, 1 unseen by the last perception, 1 tried and"
+                                    " failed; bowl 2, mug 1")
+    assert left_summary(rounds[2:]) == "nothing"

@@ -26,7 +26,7 @@ def test_a_clearing_round_clears_a_pack_with_true_poses():
     episode.close()
     assert cleared.stopped == "table clear" and cleared.dr == 1.0
     assert cleared.gsr == cleared.removed / len(cleared.attempts)
-    assert episode.on_table() == []
+    assert episode.on_table() == [] and cleared.left == []
 
 
 @pytest.mark.slow
@@ -66,6 +66,10 @@ def test_two_failures_in_a_row_end_the_round_and_failed_objects_stay():
         # The object that just failed goes to the back: two different cans were tried.
         assert cleared.attempts[-1].object_id != cleared.attempts[-2].object_id
     assert len(episode.on_table()) == 3 - cleared.removed
+    assert [o["object_id"] for o in cleared.left] == episode.on_table()
+    failed = {a.object_id for a in cleared.attempts if not a.success}
+    assert {o["object_id"] for o in cleared.left if o["failed"]} == \
+        failed & set(episode.on_table())
 
 
 @pytest.mark.slow
@@ -111,6 +115,8 @@ def test_a_detector_that_finds_no_object_ends_the_round_with_the_reason(detector
     results = episode.run()  # every object once: each one named as never detected
     episode.close()
     assert cleared.stopped == "nothing detected" and cleared.attempts == []
+    assert [(o["object_id"], o["seen"], o["failed"]) for o in cleared.left] == \
+        [(0, False, 0), (1, False, 0)]
     assert [r.reason for r in results] == ["nothing_detected"] * 2
     assert results[0].perception["masks"] == "detector"
     assert [r["reason"] for r in results[0].perception["rejected"]] == rejected

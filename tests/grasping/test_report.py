@@ -32,4 +32,5 @@ def test_the_report_names_its_protocol_and_keeps_every_attempt_with_its_reason()
     rnd = ClearingRound(1, 2, picks, "two failures in a row")
     cleared = json.loads(json.dumps(EpisodeReport(1, "oracle", picks, clearing=rnd).to_json()))
     assert cleared["protocol"] == "clear" and cleared["summary"]["dr"] == 0.5
+    assert cleared["summary"]["left"] == []
     assert [p["reason"] for p in cleared["picks"]] == ["slipped", ""]
