@@ -9,7 +9,8 @@ COCO's (`perception.mask_ap`, pycocotools) at IoU 0.50 and 0.75; objects
 with fewer than 32 visible pixels are ignored (COCO's crowd rule). Category
 accuracy: the share of detections matched to an object (mask IoU >= 0.5)
 that name its category. Time: `InstanceDetector.detect` on one frame with
-2 torch threads (network and grouping), median and mean.
+2 torch threads (network and grouping), median and mean; ``--no-mirror``
+measures the network's one pass, without its mirror image's average.
 """
 
 from __future__ import annotations
@@ -71,6 +72,8 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=200, help="test frames per row")
     parser.add_argument("--detector", default=None, help="checkpoint (default: shipped)")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--no-mirror", action="store_true",
+                        help="one pass of the network, without its mirror image's average")
     args = parser.parse_args()
     if args.frames < 1:
         raise SystemExit(f"benchmarks.detector: error: --frames must be at least 1, got"
@@ -80,7 +83,7 @@ def main() -> None:
     from perception.detector import InstanceDetector
 
     torch.set_num_threads(args.threads)
-    detector = InstanceDetector.from_checkpoint(args.detector)
+    detector = InstanceDetector.from_checkpoint(args.detector, mirror=not args.no_mirror)
     rows, stats = {}, []
     for layout, n in parse_rows(args.rows, "benchmarks.detector"):
         summary, times = measure(layout, n, args.frames, detector)
@@ -93,8 +96,9 @@ def main() -> None:
         if summary["confusions"]:
             stats.append("  taken for another category: " + ", ".join(
                 f"{truth} as {seen} {n}" for truth, seen, n in summary["confusions"][:8]))
-    print(f"# Detector benchmark ({detector.checkpoint}; test split, textured, sensor noise,"
-          f" 640x480, {args.threads} threads)\n")
+    passes = "one pass" if args.no_mirror else "averaged with the mirror image"
+    print(f"# Detector benchmark ({detector.checkpoint}, {passes}; test split, textured,"
+          f" sensor noise, 640x480, {args.threads} threads)\n")
     print(table(rows))
     print()
     print("\n".join(stats))

@@ -3,7 +3,8 @@
     detector = InstanceDetector.from_checkpoint(None)     # the shipped one
     detections = detector.detect(rgb, depth)               # list[Detection]
 
-The network (`perception.detector_net`) sees the frame at half resolution
+The network (`perception.detector_net`) sees the frame at half resolution,
+and its mirror image beside it (the two outputs averaged, `mirror_average`),
 and predicts, at a quarter, a class per pixel, a heatmap of object centres
 and, per pixel, the offset to its object's centre. Grouping, as in
 Panoptic-DeepLab: the heatmap's local maxima are the objects; every object
@@ -68,28 +69,40 @@ class GroupingConfig:
 
 
 class InstanceDetector:
-    """A trained `DetectorNet` and its grouping; ``name`` labels reports."""
+    """A trained `DetectorNet` and its grouping; ``name`` labels reports.
+
+    ``mirror``: the network sees the frame and its mirror image (one batch of two) and
+    their outputs are averaged (`mirror_average`). Chosen with the seventh run on frames
+    at their stored half resolution, one pass against the average: 192 val frames AP50
+    91.5 -> 92.0, AP75 85.7 -> 86.8, category 96.0 -> 96.5 %; 192 pile frames it never
+    trained on 80.0 -> 81.0, 72.0 -> 73.8, 88.4 -> 89.8 % (`benchmarks.detector
+    --no-mirror` measures one pass on the test frames). It doubles the network's time."""
 
     def __init__(self, net: DetectorNet, grouping: GroupingConfig = GroupingConfig(),
-                 checkpoint: Path | None = None):
+                 checkpoint: Path | None = None, mirror: bool = True):
         self.net = net.eval()
         self.grouping = grouping
         self.checkpoint = checkpoint
+        self.mirror = mirror
         self.name = "detector"
 
     @classmethod
     def from_checkpoint(cls, folder: str | Path | None = None,
-                        grouping: GroupingConfig = GroupingConfig()) -> InstanceDetector:
+                        grouping: GroupingConfig = GroupingConfig(),
+                        mirror: bool = True) -> InstanceDetector:
         folder = Path(folder) if folder is not None else SHIPPED_DETECTOR
         net, _ = load_detector_checkpoint(folder)
-        return cls(net, grouping, folder)
+        return cls(net, grouping, folder, mirror)
 
     @torch.no_grad()
     def outputs(self, rgb: np.ndarray, depth: np.ndarray) -> dict[str, torch.Tensor]:
-        """The network's raw outputs for one full-resolution frame (batch of 1)."""
+        """The network's outputs for one full-resolution frame (batch of 1), averaged with
+        its mirror image's where ``mirror``."""
         small_rgb, small_depth = downsample(rgb, np.nan_to_num(depth, nan=0.0, posinf=0.0))
         x = network_input(torch.from_numpy(small_rgb)[None], torch.from_numpy(small_depth)[None])
-        return self.net(x)
+        if not self.mirror:
+            return self.net(x)
+        return mirror_average(self.net(torch.cat([x, x.flip(3)])))
 
     def detect(self, rgb: np.ndarray, depth: np.ndarray) -> list[Detection]:
         """Detections in one frame, highest score first.
@@ -105,6 +118,29 @@ class InstanceDetector:
             raise BadFrame(f"the detector takes frames whose sides are multiples of"
                            f" {OUTPUT_STRIDE}, got {rgb.shape[1]}x{rgb.shape[0]}; crop or pad")
         return group_instances(self.outputs(rgb, depth), rgb.shape[:2], self.grouping)
+
+
+def mirror_average(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """One frame's outputs from those of the frame and its mirror image.
+
+    Args:
+        outputs: ``semantic`` (2, 7, h, w) logits, ``center`` (2, 1, h, w), ``offset``
+            (2, 2, h, w) (dy, dx), batch item 1 the mirror image's.
+    Returns:
+        The same keys with batch 1: the mirror's maps flipped back and its dx negated,
+        centres and offsets averaged; ``semantic`` the log of the averaged class
+        probabilities (the softmax `group_instances` takes of it gives them back).
+    """
+    if outputs["semantic"].shape[0] != 2:
+        raise ValueError(f"mirror_average takes a batch of 2 (a frame and its mirror image),"
+                         f" got {outputs['semantic'].shape[0]}")
+    out = {k: v.float() for k, v in outputs.items()}
+    back = {k: v[1:].flip(3) for k, v in out.items()}
+    back["offset"] = back["offset"] * torch.tensor([1.0, -1.0])[None, :, None, None]
+    probs = (torch.softmax(out["semantic"][:1], 1) + torch.softmax(back["semantic"], 1)) / 2
+    return {"semantic": torch.log(probs.clamp_min(1e-12)),
+            "center": (out["center"][:1] + back["center"]) / 2,
+            "offset": (out["offset"][:1] + back["offset"]) / 2}
 
 
 @torch.no_grad()

@@ -9,6 +9,7 @@ from perception.detector import (
     group_instances,
     load_detector_checkpoint,
     masks_for_pose,
+    mirror_average,
     save_detector_checkpoint,
     trim_masks,
 )
@@ -152,3 +153,21 @@ def test_trimming_does_not_erode_a_mask_away_from_the_image_edge():
     (for_pose,) = masks_for_pose([Detection(block, "laptop", 0.9)], depth, K)
     assert for_pose.mask[50:70, -1].all()  # kept at the edge of the image ...
     assert not for_pose.mask[:, 130:132].any()  # ... eroded at the object's own edge
+
+
+def test_mirror_average_of_a_frame_and_its_exact_mirror_gives_the_frame_back():
+    torch.manual_seed(0)
+    one = {"semantic": torch.randn(1, 7, 6, 8), "center": torch.rand(1, 1, 6, 8),
+           "offset": torch.randn(1, 2, 6, 8)}
+    mirrored = {k: v.flip(3) for k, v in one.items()}
+    mirrored["offset"] = mirrored["offset"] * torch.tensor([1.0, -1.0])[None, :, None, None]
+    out = mirror_average({k: torch.cat([one[k], mirrored[k]]) for k in one})
+    torch.testing.assert_close(out["center"], one["center"])
+    torch.testing.assert_close(out["offset"], one["offset"])
+    torch.testing.assert_close(torch.softmax(out["semantic"], 1), torch.softmax(one["semantic"], 1))
+    # A mirror that disagrees is averaged in: its horizontal offsets enter negated.
+    mirrored["offset"] = torch.zeros_like(mirrored["offset"])
+    out = mirror_average({k: torch.cat([one[k], mirrored[k]]) for k in one})
+    torch.testing.assert_close(out["offset"], one["offset"] / 2)
+    with pytest.raises(ValueError, match="batch of 2"):
+        mirror_average(one)
