@@ -99,13 +99,19 @@ def detector_losses(outputs: dict[str, torch.Tensor], targets: dict[str, torch.T
 
 
 def _targets(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
-    rows = [frame_targets(i, s) for i, s in zip(arrays["instances"], arrays["semantic"],
-                                                 strict=True)]
-    # uint8 classes and float16 maps in memory (3,200 frames: 60 MB, not 490, for the
-    # classes); a batch widens its own rows.
-    return {"semantic": torch.from_numpy(np.stack([r["semantic"] for r in rows]).astype(np.uint8)),
-            "center": torch.from_numpy(np.stack([r["center"] for r in rows])).half(),
-            "offset": torch.from_numpy(np.stack([r["offset"] for r in rows])).half()}
+    # uint8 classes and float16 maps, written frame by frame into arrays allocated once (a
+    # batch widens its own rows): 16,000 frames' targets are 2.1 GB so. A list of every
+    # frame's float32 and int64 rows, stacked at the end, held about 10 GB more (a run on
+    # 16,000 frames, 8.6 GB of them, stayed at 20.8 GB resident).
+    frames = len(arrays["instances"])
+    first = frame_targets(arrays["instances"][0], arrays["semantic"][0])
+    dtypes = {"semantic": np.uint8, "center": np.float16, "offset": np.float16}
+    out = {k: np.empty((frames,) + first[k].shape, dtypes[k]) for k in dtypes}
+    for f, (inst, sem) in enumerate(zip(arrays["instances"], arrays["semantic"], strict=True)):
+        row = first if f == 0 else frame_targets(inst, sem)
+        for k in dtypes:
+            out[k][f] = row[k]
+    return {k: torch.from_numpy(v) for k, v in out.items()}
 
 
 VAL_MIN_OBJECT_PX = 8

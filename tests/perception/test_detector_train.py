@@ -1,10 +1,14 @@
 import csv
 from dataclasses import replace
 
+import numpy as np
 import pytest
+import torch
 
 from perception.detector import load_detector_checkpoint
-from perception.detector_train import DetectorTrainConfig, train_detector
+from perception.detector_data import load_detector_frames
+from perception.detector_targets import frame_targets
+from perception.detector_train import DetectorTrainConfig, _targets, train_detector
 
 
 def _losses(run):
@@ -77,3 +81,14 @@ def test_several_frame_folders_train_as_one_set(detector_frames, tmp_path):
     with pytest.raises(UserError, match="both hold frames 0-2.*--first-frame 6"):
         train_detector(config, [detector_frames, copy], tmp_path / "run2", progress=False)
     assert not (tmp_path / "run2").exists()  # refused before anything is written
+
+
+def test_the_training_targets_are_each_frames_in_uint8_and_float16(detector_frames):
+    arrays = load_detector_frames(detector_frames, ("instances", "semantic"))
+    targets = _targets(arrays)
+    for f, (inst, sem) in enumerate(zip(arrays["instances"], arrays["semantic"], strict=True)):
+        one = frame_targets(inst, sem)
+        np.testing.assert_array_equal(targets["semantic"][f].numpy(), one["semantic"])
+        for k in ("center", "offset"):
+            np.testing.assert_array_equal(targets[k][f].numpy(), one[k].astype(np.float16))
+    assert (targets["semantic"].dtype, targets["offset"].dtype) == (torch.uint8, torch.float16)
