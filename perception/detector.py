@@ -75,8 +75,10 @@ class InstanceDetector:
     their outputs are averaged (`mirror_average`). Chosen with the seventh run on frames
     at their stored half resolution, one pass against the average: 192 val frames AP50
     91.5 -> 92.0, AP75 85.7 -> 86.8, category 96.0 -> 96.5 %; 192 pile frames it never
-    trained on 80.0 -> 81.0, 72.0 -> 73.8, 88.4 -> 89.8 % (`benchmarks.detector
-    --no-mirror` measures one pass on the test frames). It doubles the network's time."""
+    trained on 80.0 -> 81.0, 72.0 -> 73.8, 88.4 -> 89.8 %. On the test frames it gives
+    less (`benchmarks.detector --no-mirror` against the default, README): spread AP50 +0.2
+    and +0.5 with the seventh and eighth runs, pile +0.1; it doubles the network's time
+    (90 -> 132 ms a frame in all, eighth run)."""
 
     def __init__(self, net: DetectorNet, grouping: GroupingConfig = GroupingConfig(),
                  checkpoint: Path | None = None, mirror: bool = True):
