@@ -336,8 +336,7 @@ class Episode:
             if len(attempts) >= 2 and not (attempts[-1].success or attempts[-2].success):
                 stopped = "two failures in a row"
                 break
-        categories = {o.id: o.category for o in self.world.objects}
-        still_on_table = [{"object_id": i, "category": categories[i],
+        still_on_table = [{"object_id": i, "category": self.world.objects[i].category,
                            "seen": i in self.last_beliefs,
                            "failed": sum(a.object_id == i for a in attempts)}
                           for i in self.on_table()]

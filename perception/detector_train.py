@@ -103,12 +103,13 @@ def _targets(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
     # batch widens its own rows): 16,000 frames' targets are 2.1 GB so. A list of every
     # frame's float32 and int64 rows, stacked at the end, held about 10 GB more (a run on
     # 16,000 frames, 8.6 GB of them, stayed at 20.8 GB resident).
-    frames = len(arrays["instances"])
-    first = frame_targets(arrays["instances"][0], arrays["semantic"][0])
     dtypes = {"semantic": np.uint8, "center": np.float16, "offset": np.float16}
-    out = {k: np.empty((frames,) + first[k].shape, dtypes[k]) for k in dtypes}
+    out: dict[str, np.ndarray] = {}
     for f, (inst, sem) in enumerate(zip(arrays["instances"], arrays["semantic"], strict=True)):
-        row = first if f == 0 else frame_targets(inst, sem)
+        row = frame_targets(inst, sem)
+        if not out:
+            out = {k: np.empty((len(arrays["instances"]),) + row[k].shape, dtype)
+                   for k, dtype in dtypes.items()}
         for k in dtypes:
             out[k][f] = row[k]
     return {k: torch.from_numpy(v) for k, v in out.items()}
