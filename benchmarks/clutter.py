@@ -48,7 +48,8 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
                    flags: WorldFlags = WorldFlags(), masks: str = "detector"):
     """One clearing round, its `ClearingRound` (a Ray task); the layout's error message
     (a str) when the scene cannot be built (a pile that never settles)."""
-    from grasping.episode import Episode, OracleEstimator
+    from grasping.episode import Episode
+    from grasping.perceive import OracleEstimator
     from perception.estimators import shared_estimator
     from scenes.layout import LayoutError
     from sim.world import World

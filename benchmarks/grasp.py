@@ -36,7 +36,8 @@ from sim.parallel import run_tasks  # noqa: E402
 def run_scene(seed: int, n_objects: int, categories, estimator_name: str,
               flags: WorldFlags = WorldFlags(), masks: str = "detector"):
     """One scene, every object picked once: (results, simulated s, wall s). A Ray task."""
-    from grasping.episode import Episode, OracleEstimator
+    from grasping.episode import Episode
+    from grasping.perceive import OracleEstimator
     from perception.estimators import shared_estimator
     from scenes.layout import sample_layout
     from sim.world import World

@@ -50,7 +50,8 @@ def scene_graspability(layout: str, n_objects: int, seed: int,
     others (an object the camera does not see: ``{"hidden": True}``); the layout's error
     message (a str) when the scene cannot be built."""
     from grasping.controller import home_tcp_pose
-    from grasping.episode import Episode, OracleEstimator
+    from grasping.episode import Episode
+    from grasping.perceive import OracleEstimator
     from grasping.planner import candidate_grasps
     from scenes.layout import LayoutError
     from sim.world import World

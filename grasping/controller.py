@@ -36,6 +36,9 @@ from sim.robot import (
 )
 from sim.world import TABLE_GEOM, World
 
+SETTLE_MAX_S = 1.5
+"""Longest a move settles on its target after its line, beyond its minimum settle time."""
+
 
 @dataclass(frozen=True)
 class ControllerConfig:
@@ -120,14 +123,7 @@ class ArmController:
         q[self.world.arm_qpos_adr] = self.configuration.q[self.world.arm_qpos_adr]
         q[self.world.finger_qpos_adr] = MAX_FINGER_OPENING_M / 2
         self.configuration.update(q)
-        self.frame_task.set_target(mink.SE3.from_matrix(target))
-        try:
-            v = mink.solve_ik(self.configuration, [self.frame_task, self.posture_task],
-                              self.config.control_dt, self.config.solver, limits=self.limits,
-                              constraints=self.constraints)
-        except mink.NoSolutionFound:
-            v = np.zeros(self.world.model.nv)  # hold still this tick; the caller sees no progress
-        self.configuration.integrate_inplace(v, self.config.control_dt)
+        self._ik_step(self.configuration, target)
         data.ctrl[:7] = self.configuration.q[self.world.arm_qpos_adr]
         data.ctrl[self.gripper_actuator] = gripper_command
         for _ in range(self.substeps):
@@ -135,13 +131,21 @@ class ArmController:
             if on_step is not None:
                 on_step()
 
-    def move(self, target: np.ndarray, duration: float, gripper_command: float,
-             settle: float = 0.3, on_tick=None) -> float:
-        """Moves the TCP in a straight line to ``target`` over ``duration`` s, then settles.
+    def _ik_step(self, configuration: mink.Configuration, target: np.ndarray) -> None:
+        """Integrates one control period of IK velocity toward ``target`` into
+        ``configuration``."""
+        self.frame_task.set_target(mink.SE3.from_matrix(target))
+        try:
+            v = mink.solve_ik(configuration, [self.frame_task, self.posture_task],
+                              self.config.control_dt, self.config.solver, limits=self.limits,
+                              constraints=self.constraints)
+        except mink.NoSolutionFound:
+            v = np.zeros(self.world.model.nv)  # hold still this tick; the caller sees no progress
+        configuration.integrate_inplace(v, self.config.control_dt)
 
-        Returns the final position error (m) of the simulated TCP.
-        """
-        start = self.commanded_tcp_pose()
+    def _line(self, start: np.ndarray, target: np.ndarray, duration: float):
+        """The TCP targets (4, 4), one a control period, of a straight move from ``start``
+        to ``target`` over ``duration`` s (position lerp, rotation slerp, smooth ends)."""
         ticks = max(1, int(round(duration / self.config.control_dt)))
         slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([start[:3, :3],
                                                                  target[:3, :3]])))
@@ -151,17 +155,57 @@ class ArmController:
             pose = np.eye(4)
             pose[:3, :3] = slerp(s).as_matrix()
             pose[:3, 3] = (1 - s) * start[:3, 3] + s * target[:3, 3]
+            yield pose
+
+    def move(self, target: np.ndarray, duration: float, gripper_command: float,
+             settle: float = 0.3, on_tick=None) -> float:
+        """Moves the TCP in a straight line to ``target`` over ``duration`` s, then settles.
+
+        Returns the final position error (m) of the simulated TCP.
+        """
+        for pose in self._line(self.commanded_tcp_pose(), target, duration):
             self.tick(pose, gripper_command)
             if on_tick is not None:
                 on_tick()
         # Settle: at least ``settle`` s, then until arrived (at most 1.5 s more).
-        for k in range(int(round((settle + 1.5) / self.config.control_dt))):
+        for k in range(int(round((settle + SETTLE_MAX_S) / self.config.control_dt))):
             if k * self.config.control_dt >= settle and self.arrived(target):
                 break
             self.tick(target, gripper_command)
             if on_tick is not None:
                 on_tick()
         return float(np.linalg.norm(self.tcp_pose()[:3, 3] - target[:3, 3]))
+
+    def commanded_path_error(self, path: list[tuple[np.ndarray, float]]) -> float:
+        """How far (m) the commanded TCP ends from the farthest-missed waypoint when IK
+        follows ``path`` (TCP poses (4, 4) and move durations, s) from the simulated posture
+        as `move` would, with the same tasks and limits, kinematics only.
+
+        The planner's reachability check (`solve_reachability`) asks only whether IK reaches
+        each end pose from some posture; along the straight lines the controller follows, a
+        joint limit or the hand-table collision limit can stall it short of the target (a
+        tilted approach to a can lying askew in a pile ended 10 cm off).
+        """
+        q = self.world.data.qpos.copy()
+        q[self.world.finger_qpos_adr] = MAX_FINGER_OPENING_M / 2  # as `tick`
+        configuration = mink.Configuration(self.world.model, q)
+        worst = 0.0
+        for target, duration in path:
+            start = configuration.get_transform_frame_to_world(TCP_SITE, "site").as_matrix()
+            for pose in self._line(start, target, duration):
+                self._ik_step(configuration, pose)
+            for _ in range(int(round(SETTLE_MAX_S / self.config.control_dt))):
+                error = self._commanded_error(configuration, target)
+                if error < self.config.settle_tol_m:
+                    break
+                self._ik_step(configuration, target)
+            worst = max(worst, self._commanded_error(configuration, target))
+        return worst
+
+    @staticmethod
+    def _commanded_error(configuration: mink.Configuration, target: np.ndarray) -> float:
+        pose = configuration.get_transform_frame_to_world(TCP_SITE, "site").as_matrix()
+        return float(np.linalg.norm(pose[:3, 3] - target[:3, 3]))
 
     def arrived(self, target: np.ndarray) -> bool:
         """Whether the simulated TCP is within the settle tolerances of ``target``."""

@@ -2,11 +2,11 @@
 
 Perceive renders the default camera through the sensor model (depth noise,
 RGB exposure and noise; seeded by the episode's seed and the perception's
-count), takes detections from the learned detector (or, labelled as such,
-the renderer's instance masks; `grasping.detections` says which detections
-are objects to pick), and asks the estimator
-(INKL-Pose by default; ``oracle`` reads the simulator's ground truth and is
-labelled as such; ``geometric`` is the baseline). Plan (`grasping.planner`),
+count) and reads the frame (`grasping.perceive`): detections from the
+learned detector (or, labelled as such, the renderer's instance masks),
+poses from the estimator (INKL-Pose by default; ``oracle`` reads the
+simulator's ground truth and is labelled as such; ``geometric`` is the
+baseline). Plan (`grasping.planner`),
 execute with the mink controller through pre-grasp, approach, close, lift
 and hold, and score by the success rule. A picked object is parked on the
 floor beside the table; a failed one stays where it ended. One object's
@@ -25,8 +25,9 @@ Two ways through a scene:
   object a grasp already failed on, or by a pose the scene did not confirm
   (`ObjectBelief.pose_trusted`), are not tried
   (`PlannerConfig.retry_confirmed_poses`, `PlannerConfig.unconfirmed_poses`:
-  tried last, when no object has another). Reports GSR (successes /
-  attempts) and DR (objects removed / objects).
+  tried last, when no object has another; `PlannerConfig.surest_after_a_failure`
+  sends the attempt after a failure to a grasp a confirmed pose places). Reports
+  GSR (successes / attempts) and DR (objects removed / objects).
 """
 
 from __future__ import annotations
@@ -39,20 +40,17 @@ import numpy as np
 
 from grasping.belief import ObjectBelief, pick_order
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
-from grasping.detections import assign_detections, unclaimed_points
+from grasping.perceive import perceive_frame
 from grasping.planner import Grasp, PlannerConfig, plan
 from grasping.report import ClearingRound, PickResult
-from grasping.seen_grasps import SHALLOW_CATEGORIES
+from grasping.seen_grasps import SEEN_TOP, SHALLOW_CATEGORIES
 from grasping.success import HoldMonitor, SuccessConfig, com_height
-from perception.detector import trim_masks
 from perception.types import Detection
 from sim.render import Frame, FrameRenderer
 from sim.robot import MAX_FINGER_OPENING_M
 from sim.sensor import SensorModel
 from sim.world import FLOOR_Z, World
 
-MIN_DETECTION_PX = 32
-"""Masks smaller than this are not detections (an object almost entirely hidden)."""
 UNCLAIMED_ID = -1
 """Object id of the unclaimed points among a target's neighbours (no object has it)."""
 
@@ -77,68 +75,6 @@ class EpisodeConfig:
     controller: ControllerConfig = ControllerConfig()
     planner: PlannerConfig = PlannerConfig()
     success: SuccessConfig = SuccessConfig()
-
-
-@dataclass
-class OracleEstimator:
-    """Ground-truth poses from the simulator: the labelled oracle baseline, never the demo."""
-
-    world: World
-    name: str = "oracle"
-
-    def beliefs(self, frame: Frame, ids: list[int]) -> dict[int, ObjectBelief]:
-        out = {}
-        for i in ids:
-            obj = self.world.objects[i]
-            out[i] = ObjectBelief(i, obj.category, self.world.T_world_obj(obj),
-                                  obj.instance.size.copy(), _object_points(frame, i),
-                                  seen_from=frame.T_world_cam[:3, 3].copy())
-        return out
-
-
-def _object_points(frame: Frame, object_id: int, mask: np.ndarray | None = None
-                   ) -> np.ndarray:
-    """World points of an object's mask (``mask``, or the renderer's for ``object_id``)."""
-    from perception.preprocess import masked_points
-
-    cam = masked_points(frame.depth, frame.K, frame.mask(object_id) if mask is None else mask)
-    return cam @ frame.T_world_cam[:3, :3].T + frame.T_world_cam[:3, 3]
-
-
-def renderer_detections(frame: Frame, ids: list[int], categories: dict[int, str]
-                        ) -> dict[int, Detection]:
-    """The renderer's instance masks as detections (score 1), by object id: the labelled
-    ``--masks renderer`` option."""
-    return {i: Detection(frame.mask(i), categories[i]) for i in ids}
-
-
-def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
-                      seen_masks: dict[int, np.ndarray] | None = None,
-                      masks_spill: bool = False
-                      ) -> tuple[dict[int, ObjectBelief], dict[int, dict], dict]:
-    """Beliefs from a pose estimator (camera frame -> world), the estimates as JSON, and the
-    `PoseEstimate`s themselves, by object id; each belief's observed points come from
-    ``seen_masks[id]`` where given (an outline not trimmed for the estimator), else from its
-    detection's mask. ``masks_spill``: the masks are a detector's, which may spill onto a
-    neighbour (`ObjectBelief.mask_spills`)."""
-    seen_masks = seen_masks or {}
-    ids = list(detections)
-    estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, list(detections.values()))
-    table = getattr(estimator, "table", None)  # the refinement's config, where it has one
-    refines = table is not None and table.enabled
-    beliefs, raw = {}, {}
-    for i, e in zip(ids, estimates, strict=True):
-        raw[i] = e.to_json()
-        if not e.valid:
-            continue
-        T_cam_obj = np.eye(4)
-        T_cam_obj[:3, :3], T_cam_obj[:3, 3] = e.R, e.t
-        beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
-                                  _object_points(frame, i, seen_masks.get(i, detections[i].mask)),
-                                  pose_trusted=not refines or bool(e.refinement),
-                                  seen_from=frame.T_world_cam[:3, 3].copy(),
-                                  mask_spills=masks_spill)
-    return beliefs, raw, dict(zip(ids, estimates, strict=True))
 
 
 class Episode:
@@ -184,53 +120,19 @@ class Episode:
 
     # -- perception ---------------------------------------------------------------------
     def perceive(self) -> tuple[dict[int, ObjectBelief], dict[int, dict]]:
+        """Renders the scene as it now is through the sensor model and perceives it
+        (`perceive.perceive_frame`): the beliefs and the estimates as JSON, by object id."""
         frame = self.renderer.render()
         if self.sensor is not None:
             rng = np.random.default_rng([self.seed, self.perceptions, 0x5E45])
             frame = self.sensor.apply(frame, rng)
         self.perceptions += 1
-        self.last_frame = frame
-        ids = [o.id for o in self.world.objects
-               if o.id not in self.parked and frame.mask(o.id).sum() >= MIN_DETECTION_PX]
-        claimed = [frame.mask(i) for i in ids]
-        if isinstance(self.estimator, OracleEstimator):
-            beliefs = self.estimator.beliefs(frame, ids)
-            raw = {i: {"category": b.category, "T_world_obj": b.T_world_obj.tolist(),
-                       "size": b.size.tolist(), "valid": True, "reason": "oracle"}
-                   for i, b in beliefs.items()}
-            self.last_perception = {"masks": "ground truth (oracle)"}
-        else:
-            categories = {o.id: o.category for o in self.world.objects}
-            seen: dict[int, np.ndarray] = {}
-            if self.detector is None:
-                dets = renderer_detections(frame, ids, categories)
-                self.last_detections = dets
-                self.last_perception = {"masks": "renderer"}
-            else:
-                found = self.detector.detect(frame.rgb, frame.depth)
-                candidates = {o.id for o in self.world.objects if o.id not in self.parked}
-                kept, rejected = assign_detections(found, frame.depth, frame.K,
-                                                   frame.T_world_cam, frame.instances,
-                                                   candidates)
-                # What the scene is known to hold: the objects and their second finds;
-                # the rest over the table (a low score, a find of no object) is unclaimed.
-                claimed = [d.mask for d in kept.values()] + [r.mask for r in rejected
-                                                             if r.reason == "duplicate"]
-                off_table, for_pose = trim_masks(list(kept.values()), frame.depth, frame.K)
-                dets = dict(zip(kept, for_pose, strict=True))
-                # Neighbours are kept clear of by their whole outline, not the eroded one.
-                seen = {i: d.mask for i, d in zip(kept, off_table, strict=True)}
-                self.last_detections = kept  # the viewer shows the detector's own masks
-                self.last_perception = {"masks": "detector", "detections": len(found),
-                                        "rejected": [r.to_json() for r in rejected]}
-            beliefs, raw, self.last_estimates = estimated_beliefs(
-                self.estimator, frame, dets, seen, masks_spill=self.detector is not None)
-            for i, e in raw.items():
-                if e["category"] != categories[i]:
-                    e["category_mismatch"] = categories[i]  # what the object really is
-        self.last_beliefs = beliefs
-        self.last_unclaimed = unclaimed_points(frame.depth, frame.K, frame.T_world_cam, claimed)
-        return beliefs, raw
+        seen = perceive_frame(frame, self.world, self.estimator, self.detector, self.parked)
+        self.last_frame, self.last_beliefs, self.last_unclaimed = (
+            frame, seen.beliefs, seen.unclaimed)
+        self.last_perception = seen.summary
+        self.last_detections, self.last_estimates = seen.detections, seen.estimates
+        return seen.beliefs, seen.raw
 
     def neighbours(self, beliefs: dict[int, ObjectBelief], target: ObjectBelief
                    ) -> list[ObjectBelief]:
@@ -321,7 +223,8 @@ class Episode:
             order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
             if failed_last is not None:  # the object that just failed goes to the back
                 order.sort(key=lambda b: b.object_id == failed_last)
-            result = self._first_graspable(order, beliefs, raw)
+            result = self._first_graspable(order, beliefs, raw,
+                                           surest_first=failed_last is not None)
             if result is None:
                 unseen = self.detector is not None and not left & set(self.last_detections)
                 stopped = "nothing detected" if unseen else "no grasp found"
@@ -342,10 +245,13 @@ class Episode:
                           for i in self.on_table()]
         return ClearingRound(self.seed, n, attempts, stopped, still_on_table)
 
-    def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict
-                         ) -> PickResult | None:
+    def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict,
+                         surest_first: bool = False) -> PickResult | None:
         """Plans the objects in ``order`` and executes the first grasp found; None when no
-        object has one. Confident grasps (`planner.is_confident`) come first, for every
+        object has one. ``surest_first`` (the attempt after a failure, with
+        `PlannerConfig.surest_after_a_failure`): of the confident grasps, the first a
+        confirmed pose places rather than the seen top, where an object has one.
+        Confident grasps (`planner.is_confident`) come first, for every
         object; then the shallow seen-top grasps of a camera (`seen_grasps.SHALLOW_DEPTH_M`);
         then, with `PlannerConfig.retry_confirmed_poses`, all the grasps of objects whose
         pose the scene confirmed but a grasp failed on; then, with
@@ -362,25 +268,39 @@ class Episode:
                            True))
         if planner.unconfirmed_poses:
             passes.append(([t for t in order if not t.pose_trusted], False, True))
+        surest_first = surest_first and planner.surest_after_a_failure
         for targets, confident_only, shallow in passes:
+            fallback = None  # the first seen-top grasp, while a surer one is looked for
             for target in targets:
                 others = self.neighbours(beliefs, target)
                 grasp, _ = plan(target, others, self.world, planner,
-                                confident_only=confident_only, shallow=shallow)
-                self.last_grasp = grasp
-                if self.on_plan is not None:
-                    self.on_plan(target, others, grasp)
+                                confident_only=confident_only, shallow=shallow,
+                                path_check=self.path_followed)
                 if grasp is None:
                     continue
-                result = self.execute(grasp)
-                result.estimate = raw.get(target.object_id)
-                return result
+                if surest_first and grasp.source == SEEN_TOP:
+                    fallback = fallback or (target, others, grasp)
+                    continue
+                return self._attempt(target, others, grasp, raw)
+            if fallback is not None:
+                return self._attempt(*fallback, raw)
         return None
+
+    def _attempt(self, target: ObjectBelief, others: list[ObjectBelief], grasp: Grasp,
+                 raw: dict) -> PickResult:
+        """Executes a planned grasp of a clearing round (after the viewer's plan hook)."""
+        self.last_grasp = grasp
+        if self.on_plan is not None:
+            self.on_plan(target, others, grasp)
+        result = self.execute(grasp)
+        result.estimate = raw.get(target.object_id)
+        return result
 
     def pick(self, target: ObjectBelief, others: list[ObjectBelief],
              estimate: dict | None) -> PickResult:
         obj = self.world.objects[target.object_id]
-        grasp, reason = plan(target, others, self.world, self.config.planner)
+        grasp, reason = plan(target, others, self.world, self.config.planner,
+                             path_check=self.path_followed)
         self.last_grasp = grasp
         if self.on_plan is not None:
             self.on_plan(target, others, grasp)
@@ -389,6 +309,24 @@ class Episode:
         result = self.execute(grasp)
         result.estimate = estimate
         return result
+
+    def approach_path(self, grasp: Grasp) -> list[tuple[np.ndarray, float]]:
+        """The TCP poses (4, 4) `execute` moves to before it closes, with each move's
+        duration (s): above the pre-grasp at transit height, the pre-grasp, the grasp."""
+        cfg = self.config
+        above = grasp.T_world_pregrasp.copy()
+        tallest = max((self.world.T_world_obj(o)[2, 3] + np.linalg.norm(o.instance.size) / 2
+                       for o in self.world.objects if o.id not in self.parked), default=0.0)
+        above[2, 3] = max(above[2, 3], tallest + cfg.clearance_m)
+        return [(above, cfg.transit_s), (grasp.T_world_pregrasp, cfg.pregrasp_s),
+                (grasp.T_world_tcp, cfg.approach_s)]
+
+    def path_followed(self, grasp: Grasp) -> bool:
+        """Whether the controller's IK, following `approach_path` from the posture now, ends
+        each move within `PlannerConfig.path_tolerance_m` of its pose (the planner's
+        ``path_check``)."""
+        error = self.controller.commanded_path_error(self.approach_path(grasp))
+        return error <= self.config.planner.path_tolerance_m
 
     def execute(self, grasp: Grasp) -> PickResult:
         """Runs the phases of one grasp and scores it."""
@@ -402,15 +340,10 @@ class Episode:
                          for o in self.world.objects if o.id != obj.id and o.id not in self.parked}
         ctl.sync()
         open_command = grasp.opening / 2  # the actuator commands one finger's opening
-        above = grasp.T_world_pregrasp.copy()
-        tallest = max((self.world.T_world_obj(o)[2, 3] + np.linalg.norm(o.instance.size) / 2
-                       for o in self.world.objects if o.id not in self.parked), default=0.0)
-        above[2, 3] = max(above[2, 3], tallest + cfg.clearance_m)
-        ctl.move(above, cfg.transit_s, open_command, settle=0.0, on_tick=self._tick)
-        self.transit_error = float(np.linalg.norm(ctl.tcp_pose()[:3, 3] - above[:3, 3]))
-        ctl.move(grasp.T_world_pregrasp, cfg.pregrasp_s, open_command, on_tick=self._tick)
-        ctl.move(grasp.T_world_tcp, cfg.approach_s, open_command, settle=0.2,
-                 on_tick=self._tick)
+        (above, transit_s), (pregrasp, pregrasp_s), (at, approach_s) = self.approach_path(grasp)
+        ctl.move(above, transit_s, open_command, settle=0.0, on_tick=self._tick)
+        ctl.move(pregrasp, pregrasp_s, open_command, on_tick=self._tick)
+        ctl.move(at, approach_s, open_command, settle=0.2, on_tick=self._tick)
         ctl.close_gripper(grasp.T_world_tcp, start=open_command, on_tick=self._tick)
         closed = float(self.world.model.actuator(ctl.gripper_actuator).ctrlrange[0])
         monitor = HoldMonitor(self.world, obj, rest_height, cfg.success)

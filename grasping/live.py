@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from grasping.episode import Episode, OracleEstimator
+from grasping.episode import Episode
+from grasping.perceive import OracleEstimator
 from grasping.planner import candidate_grasps
 from perception.estimators import load_estimator
 from scenes.instance import parse_categories

@@ -25,7 +25,9 @@ T_world_obj, then kept only if
    them apart. The palm and the open
    fingers also clear the target's own observed points (the fingers come
    down beside the feature, not on a lens, a grip or a handle);
-4. IK reaches the pre-grasp and the grasp (mink, kinematics only). Where no
+4. IK reaches the pre-grasp and the grasp (mink, kinematics only), and the
+   controller, following its straight moves to them, ends within 1 cm of each
+   (``path_check``, `Episode.path_followed`). Where no
    candidate is reached, the top-down ones are tried again leaning back toward
    the robot by 15 and then 30 deg (`_leaned`): a pile scatters some objects to
    the far edge of the arm's reach, where the wrist above a straight-down grasp
@@ -124,6 +126,9 @@ class PlannerConfig:
     estimator's read 75.4 / 49.4 both ways."""
     max_approach_up: float = 0.3
     """Largest upward component of the approach direction."""
+    path_tolerance_m: float = 0.01
+    """A grasp is planned only where the controller's IK, following the straight moves to
+    it, ends each within this of its pose (`Episode.path_followed`)."""
     max_ik_checks: int = 12
     """Most candidates (best first) checked with IK."""
     finger_graze_m: float = 0.004
@@ -138,6 +143,14 @@ class PlannerConfig:
     Off: on the clutter benchmark's 5- and 10-object pile rows (the learned estimator) it
     moved GSR / DR 90.0 / 81.0 -> 89.2 / 83.0 and 72.6 / 45.6 -> 70.7 / 45.6: two objects
     more for four failed attempts more."""
+    surest_after_a_failure: bool = False
+    """In a clearing round, send the attempt after a failed one to the first object (in the
+    pick order) whose grasp a confirmed pose places rather than one read off the seen top,
+    where any has one: a second failure ends the round, and in the learned estimator's
+    10-object piles of seeds 300-320 the category's grasps held 51 of 55 times, the seen-top
+    ones 66 of 89. Off: on those piles it moved GSR / DR 81.2 / 58.5 -> 80.3 / 57.0 (the
+    surer grasps, tried after a failure, held 4 of 8 times; most second failures fall on
+    the object that just failed, the only one left with a grasp)."""
     unconfirmed_poses: bool = False
     """In a clearing round, also try the grasps a pose the scene did not confirm places
     (`is_confident`), last, when no object on the table has any other. Off: in 20
@@ -352,28 +365,31 @@ def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[
 
 def plan(target: ObjectBelief, others: list[ObjectBelief], world,
          config: PlannerConfig = PlannerConfig(), confident_only: bool = False,
-         shallow: bool = True) -> tuple[Grasp | None, str]:
+         shallow: bool = True, path_check=None) -> tuple[Grasp | None, str]:
     """The best reachable grasp of ``target``, or None with the failure reason;
     ``confident_only``: none placed by a pose the scene did not confirm (`is_confident`);
-    ``shallow``: shallow seen-top grasps allowed (`candidate_grasps`)."""
+    ``shallow``: shallow seen-top grasps allowed (`candidate_grasps`); ``path_check``: a
+    callable taking a reached `Grasp` (its ``q_grasp`` solved), False where the controller
+    would not follow the path to it (`Episode.path_followed`)."""
     from grasping.controller import home_tcp_pose
 
     T_home = home_tcp_pose(world)
     candidates = candidate_grasps(target, others, T_home, config, confident_only, shallow)
     if not candidates:
         return None, "no_grasp_found"
-    reached = _first_reachable(candidates[:config.max_ik_checks], world)
+    reached = _first_reachable(candidates[:config.max_ik_checks], world, path_check)
     if reached is None:  # too far to come straight down: lean back toward the robot
         # Lazily: a lean is filtered (collision checks) only when IK is to try it.
         leaned = (g for deg in LEAN_DEG for grasp in candidates[:config.max_ik_checks]
                   if (g := _leaned(grasp, deg, target, others, T_home, config)) is not None)
-        reached = _first_reachable(islice(leaned, config.max_ik_checks), world)
+        reached = _first_reachable(islice(leaned, config.max_ik_checks), world, path_check)
     return (reached, "") if reached is not None else (None, "ik_failed")
 
 
-def _first_reachable(grasps: Iterable[Grasp], world) -> Grasp | None:
+def _first_reachable(grasps: Iterable[Grasp], world, path_check=None) -> Grasp | None:
     """The first of ``grasps`` whose pre-grasp and grasp IK reaches (either way round: the
-    same grasp for a parallel gripper), with its joint configuration; None if none."""
+    same grasp for a parallel gripper), and whose path ``path_check`` (where given) passes,
+    with its joint configuration; None if none."""
     from grasping.controller import solve_reachability
 
     for grasp in grasps:
@@ -382,8 +398,10 @@ def _first_reachable(grasps: Iterable[Grasp], world) -> Grasp | None:
             if not ok_pre:
                 continue
             ok, q = solve_reachability(world, variant.T_world_tcp, q_start=q_pre)
-            if ok:
-                variant.q_grasp = q
+            if not ok:
+                continue
+            variant.q_grasp = q
+            if path_check is None or path_check(variant):
                 return variant
     return None
 

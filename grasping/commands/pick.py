@@ -33,7 +33,8 @@ class Pick(SceneArgs, MaskFlags):
     def run(self) -> None:
         import json
 
-        from grasping.episode import Episode, OracleEstimator
+        from grasping.episode import Episode
+        from grasping.perceive import OracleEstimator
         from grasping.report import EpisodeReport
         from perception.estimators import load_estimator
         from scenes.files import (

@@ -25,6 +25,20 @@ def test_controller_tracks_a_cartesian_target(can_world):
     assert back < 0.003
 
 
+def test_the_path_rollout_predicts_the_move_without_moving_the_arm(can_world):
+    controller = ArmController(can_world)
+    qpos = can_world.data.qpos.copy()
+    reachable = tcp_pose([0.45, -0.15, 0.3], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0])
+    lower = reachable.copy()
+    lower[2, 3] = 0.15
+    assert controller.commanded_path_error([(reachable, 1.5), (lower, 1.0)]) < 0.003
+    # Into the table: the hand-table collision limit stops the IK above it.
+    into_table = lower.copy()
+    into_table[2, 3] = -0.05
+    assert controller.commanded_path_error([(reachable, 1.5), (into_table, 1.0)]) > 0.03
+    assert np.array_equal(can_world.data.qpos, qpos)  # kinematics only: nothing moved
+
+
 def _monitor_after(world, obj, lift_to: float | None, seconds: float = 2.2):
     rest = com_height(world, obj)
     monitor = HoldMonitor(world, obj, rest)

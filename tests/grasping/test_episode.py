@@ -9,11 +9,10 @@ import pytest
 
 from grasping.belief import ObjectBelief
 from grasping.cli import main
-from grasping.episode import Episode, OracleEstimator, estimated_beliefs
+from grasping.episode import Episode
+from grasping.perceive import OracleEstimator
 from grasping.planner import PlannerConfig, _repeats_a_failure, plan
 from grasping.report import PickResult
-from perception.types import Detection, PoseEstimate
-from sim.render import Frame
 from sim.world import World, WorldConfig
 from tests.grasping.shapes import cylinder_points
 
@@ -145,63 +144,6 @@ def test_objects_the_detector_missed_are_left_for_the_planner_to_keep_clear_of()
         assert unclaimed.object_id == UNCLAIMED_ID and unclaimed.points_world is points
 
 
-class FixedEstimator:
-    """One valid estimate per detection, the identity pose 0.5 m ahead."""
-
-    def estimate(self, rgb, depth, K, detections):
-        return [PoseEstimate(d.category, np.eye(3), np.array([0.0, 0.0, 0.5]),
-                             np.full(3, 0.05), d.score) for d in detections]
-
-
-def flat_frame(h: int = 40, w: int = 60) -> Frame:
-    """A frame of nothing but a wall 0.5 m ahead (the camera at the world origin)."""
-    K = np.array([[50.0, 0, w / 2], [0, 50.0, h / 2], [0, 0, 1]])
-    return Frame(np.zeros((h, w, 3), np.uint8), np.full((h, w), 0.5, np.float32),
-                 np.full((h, w), -1, np.int32), K, np.eye(4), {})
-
-
-def test_a_belief_keeps_the_outline_it_was_seen_with_not_the_trimmed_mask():
-    frame = flat_frame()
-    outline = np.zeros(frame.depth.shape, bool)
-    outline[10:30, 20:40] = True
-    trimmed = np.zeros_like(outline)
-    trimmed[14:26, 24:36] = True
-    dets = {7: Detection(trimmed, "can", 0.8)}
-    beliefs, raw, _ = estimated_beliefs(FixedEstimator(), frame, dets, {7: outline},
-                                        masks_spill=True)
-    assert len(beliefs[7].points_world) == outline.sum() and raw[7]["valid"]
-    assert beliefs[7].mask_spills  # a detector's outline: its seen top read without the spill
-    beliefs, _, _ = estimated_beliefs(FixedEstimator(), frame, dets)
-    assert len(beliefs[7].points_world) == trimmed.sum() and not beliefs[7].mask_spills
-
-
-class RefiningEstimator(FixedEstimator):
-    """A fixed estimate that the table refinement took or left, as ``refinement`` says."""
-
-    def __init__(self, refinement: str, enabled: bool = True):
-        from perception.table_refine import TableRefineConfig
-
-        self.refinement, self.table = refinement, TableRefineConfig(enabled=enabled)
-
-    def estimate(self, rgb, depth, K, detections):
-        return [replace(e, refinement=self.refinement)
-                for e in super().estimate(rgb, depth, K, detections)]
-
-
-@pytest.mark.parametrize("estimator, trusted", [
-    (FixedEstimator(), True),  # no refinement to confirm anything: the pose stands
-    (RefiningEstimator("upright"), True),
-    (RefiningEstimator(""), False),  # the refinement ran and left the pose alone
-    (RefiningEstimator("", enabled=False), True),  # the network alone, by choice
-])
-def test_a_pose_the_table_refinement_left_alone_is_not_trusted(estimator, trusted):
-    frame = flat_frame()
-    mask = np.zeros(frame.depth.shape, bool)
-    mask[10:30, 20:40] = True
-    beliefs, _, _ = estimated_beliefs(estimator, frame, {3: Detection(mask, "bowl", 0.9)})
-    assert beliefs[3].pose_trusted is trusted
-
-
 @pytest.mark.slow
 def test_a_clearing_round_tries_no_grasp_only_an_unconfirmed_pose_places():
     world = World.from_layout(0, 1, categories=("can",), config=WorldConfig(look_seed=0))
@@ -272,4 +214,37 @@ def test_a_round_told_to_retries_a_confirmed_pose_a_grasp_failed_on_only_when_no
     episode.config = replace(episode.config, planner=PlannerConfig())
     executed.clear()
     assert episode._first_graspable([failed], beliefs, {}) is None and executed == []
+    episode.close()
+
+
+@pytest.mark.slow
+def test_a_round_told_to_takes_a_confirmed_poses_grasp_after_a_failure_before_a_seen_top_one():
+    world = World.from_layout(0, 1, categories=("can",), config=WorldConfig(look_seed=0))
+    can = world.objects[0]
+    T_can = world.T_world_obj(can)
+    can_belief = ObjectBelief(can.id, "can", T_can, can.instance.size)  # grasps by its pose
+    # A bottle whose pose the scene did not confirm, 20 cm from the can: only the grasps over
+    # its seen top are confident.
+    x, y = T_can[0, 3], T_can[1, 3] + (0.2 if T_can[1, 3] < 0 else -0.2)
+    T_bottle = np.eye(4)
+    T_bottle[:3, 3] = [x, y, 0.04]
+    bottle = ObjectBelief(99, "bottle", T_bottle, np.array([0.05, 0.08, 0.05]),
+                          cylinder_points([x, y, 0.0], 0.025, 0.08), pose_trusted=False)
+    episode = Episode(world, OracleEstimator(world))
+    episode.config = replace(episode.config, planner=PlannerConfig(surest_after_a_failure=True))
+    executed = []
+    episode.execute = lambda grasp: executed.append(grasp) or PickResult(
+        grasp.object_id, "", True, "")
+    beliefs = {bottle.object_id: bottle, can.id: can_belief}
+    episode._first_graspable([bottle, can_belief], beliefs, {})
+    episode._first_graspable([bottle, can_belief], beliefs, {}, surest_first=True)
+    assert [(g.object_id, g.source) for g in executed][0] == (99, "seen-top")
+    assert executed[1].object_id == can.id and executed[1].source in ("top", "side")
+    # With no confirmed pose on the table, the seen top is still tried.
+    episode._first_graspable([bottle], {99: bottle}, {}, surest_first=True)
+    assert executed[2].object_id == 99
+    # ... and without the option the pick order stands (the default).
+    episode.config = replace(episode.config, planner=PlannerConfig())
+    episode._first_graspable([bottle, can_belief], beliefs, {}, surest_first=True)
+    assert executed[3].object_id == 99
     episode.close()

@@ -310,6 +310,23 @@ def test_a_can_beyond_straight_down_reach_is_grasped_leaning_back_toward_the_rob
         assert bool(grasp.T_world_tcp[2, 2] > -0.99) is leaning  # straight down when it reaches
 
 
+@pytest.mark.slow
+def test_a_grasp_whose_path_the_controller_would_not_follow_is_not_planned():
+    from scenes.layout import Placement
+    from sim.world import World
+
+    world = World.build([Placement("can", 11, 0.5, 0.0, 0.0)])
+    can = ObjectBelief(1, "can", upright(0.5, 0.0, 0.0, 0.04), np.array([0.06, 0.08, 0.06]),
+                       cylinder_points([0.5, 0.0, 0.0], 0.03, 0.08))
+    checked = []
+    grasp, reason = plan(can, [], world, path_check=lambda g: checked.append(g) or False)
+    assert grasp is None and reason == "ik_failed"
+    assert checked and all(g.q_grasp is not None for g in checked)  # only reached ones
+    first = checked[0]
+    grasp, _ = plan(can, [], world, path_check=lambda g: g is not first)
+    assert grasp is not None and grasp is not first
+
+
 def _posed_mesh_points(category: str, T_world_obj: np.ndarray, seed: int = 3):
     """A procedural instance's surface points (all round) posed by ``T_world_obj``, and its
     size: a seen object whose pose is exactly known."""

@@ -8,7 +8,8 @@ estimator picks a few at most) fails them and noise does not.
 
 import pytest
 
-from grasping.episode import Episode, OracleEstimator
+from grasping.episode import Episode
+from grasping.perceive import OracleEstimator
 from perception.estimators import load_estimator, shared_detector
 from scenes.instance import CATEGORIES
 from scenes.layout import sample_layout
