@@ -163,15 +163,21 @@ def test_a_clearing_round_tries_no_grasp_only_an_unconfirmed_pose_places():
     episode.close()
 
 
-@pytest.mark.slow
-def test_a_round_tries_a_cameras_shallow_grasp_only_when_no_object_has_another():
+def _a_can_and_a_place_20_cm_beside_it():
+    """A one-can world, the can's belief (its true pose: grasps placed by it), and (x, y) 20 cm
+    from it toward the table's middle, for a second, made-up object."""
     world = World.from_layout(0, 1, categories=("can",), config=WorldConfig(look_seed=0))
     can = world.objects[0]
     T_can = world.T_world_obj(can)
     can_belief = ObjectBelief(can.id, "can", T_can, can.instance.size)  # grasps by its pose
-    # A camera on its back 20 cm from the can, whose short lens only a shallow grasp takes
-    # (as in test_planner).
-    x, y = T_can[0, 3], T_can[1, 3] + (0.2 if T_can[1, 3] < 0 else -0.2)
+    return world, can, can_belief, (T_can[0, 3], T_can[1, 3] + (0.2 if T_can[1, 3] < 0 else -0.2))
+
+
+@pytest.mark.slow
+def test_a_round_tries_a_cameras_shallow_grasp_only_when_no_object_has_another():
+    world, can, can_belief, (x, y) = _a_can_and_a_place_20_cm_beside_it()
+    # A camera on its back there, whose short lens only a shallow grasp takes (as in
+    # test_planner).
     rng = np.random.default_rng(0)
     body = rng.uniform([x - 0.06, y - 0.04, 0.0], [x + 0.06, y + 0.04, 0.04], (3000, 3))
     lens = cylinder_points([x, y, 0.04], 0.025, 0.025, n=1500)
@@ -219,13 +225,9 @@ def test_a_round_told_to_retries_a_confirmed_pose_a_grasp_failed_on_only_when_no
 
 @pytest.mark.slow
 def test_a_round_told_to_takes_a_confirmed_poses_grasp_after_a_failure_before_a_seen_top_one():
-    world = World.from_layout(0, 1, categories=("can",), config=WorldConfig(look_seed=0))
-    can = world.objects[0]
-    T_can = world.T_world_obj(can)
-    can_belief = ObjectBelief(can.id, "can", T_can, can.instance.size)  # grasps by its pose
-    # A bottle whose pose the scene did not confirm, 20 cm from the can: only the grasps over
-    # its seen top are confident.
-    x, y = T_can[0, 3], T_can[1, 3] + (0.2 if T_can[1, 3] < 0 else -0.2)
+    world, can, can_belief, (x, y) = _a_can_and_a_place_20_cm_beside_it()
+    # A bottle there whose pose the scene did not confirm: only the grasps over its seen top
+    # are confident.
     T_bottle = np.eye(4)
     T_bottle[:3, 3] = [x, y, 0.04]
     bottle = ObjectBelief(99, "bottle", T_bottle, np.array([0.05, 0.08, 0.05]),
