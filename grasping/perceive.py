@@ -12,6 +12,7 @@ planner keeps a grasp clear of them (an object the detector missed).
 
 from __future__ import annotations
 
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -108,7 +109,7 @@ def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
 
 
 def perceive_frame(frame: Frame, world: World, estimator, detector=None,
-                   parked: set[int] = frozenset()) -> Perception:
+                   parked: AbstractSet[int] = frozenset()) -> Perception:
     """Beliefs about the objects of ``world`` not in ``parked``, from one ``frame``.
 
     Args:
