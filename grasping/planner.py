@@ -36,12 +36,8 @@ T_world_obj, then kept only if
 A grasp that fails 1 or 3 (an open finger on the target, or seen points off
 centre needing more than the opening) is slid along its closing axis by 5 or
 10 mm, while the feature stays 3 mm inside the fingers, before it is given
-up. Top-down grasps of an object standing up are levelled and sink to the
-seen top (`_levelled`, `_down_to_seen_top`). An object upside down whose
-grasped features look the same turned over (a camera on its top, a mug's
-handle, a can) is grasped as the same object standing up (`_upright_frame`):
-in 20 five-object piles, 3 of 95 objects (cameras) had no grasp before, and
-the oracle's 3 attempts on them all held.
+up. How the estimate places the category's grasps (levelled, sunk to the seen
+top, an upside-down object grasped as standing up) is `grasping.grasp_poses`'.
 
 Score = prior of the canonical grasp + 0.3 x verticality of the approach
 - 0.2 x (wrist turn from the home posture / pi) - 5 x slide (m). Each grasp
@@ -77,8 +73,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from grasping.belief import ObjectBelief, pose_confident
-from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps, turned_over
-from grasping.hand import FINGER_HALF, MIN_SWEEP_POINTS, hand_boxes, hits, lowest_z, observed_width
+from grasping.grasp_poses import TOP_DOWN_COS, down_to_seen_top, levelled, upright_frame
+from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps
+from grasping.hand import hand_boxes, hits, lowest_z, observed_width
 from grasping.seen_grasps import SEEN_TOP, SHALLOW_CATEGORIES, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -89,19 +86,12 @@ FAILED_NEAR_M = 0.02
 FAILED_NEAR_DEG = 30.0
 """A candidate this close (position and closing axis, either way) to a failed grasp of the
 same object repeats it."""
-UPSIDE_DOWN_SIN = 0.5
-"""An object whose up axis points down by more than asin(this) = 30 deg is upside down."""
-TOP_DOWN_COS = 0.9
-"""Canonical grasps approaching down the object's y axis, on an estimate whose y axis is
-this close to the table normal, are top-down grasps (levelled, lowered to the seen top)."""
 CLOSING_SHIFTS_M = (0.0, -0.005, 0.005, -0.01, 0.01)
 """Slides along the closing axis tried, in order, until a grasp fits and is clear (an
 estimate a centimetre off puts a finger on a camera's lens, or a can's axis off centre)."""
 LEAN_DEG = (15.0, 30.0)
 """Leans back toward the robot (deg) tried, in order, for top-down grasps IK does not reach
 straight down (`_leaned`)."""
-SINK_MIN_M = 0.015
-"""A top-down grasp is lowered only where the seen top is this far below the estimated."""
 
 
 @dataclass(frozen=True)
@@ -188,47 +178,6 @@ class Grasp:
                 "score": self.score, "source": self.source}
 
 
-def _levelled(T_world_obj: np.ndarray) -> np.ndarray:
-    """The estimated pose tilted about its centre until its y axis is the table normal.
-
-    Top-down grasps are posed by this: objects rest on the table, so their ideal
-    approach is straight down; the estimate's tilt (often 5-10 deg) would only
-    tip the fingers and shift them off the axis.
-    """
-    tilt, _ = Rotation.align_vectors([[0.0, 0.0, 1.0]], [T_world_obj[:3, 1]])
-    level = T_world_obj.copy()
-    level[:3, :3] = tilt.as_matrix() @ T_world_obj[:3, :3]
-    return level
-
-
-def _down_to_seen_top(pose: np.ndarray, target: ObjectBelief) -> np.ndarray:
-    """A top-down grasp lowered to keep its depth below the observed top, where the
-    target's seen points under the fingers end lower than its estimated box.
-
-    The canonical grasp aims some depth below the estimated top; an estimate too
-    tall (or an object on its side read as standing) would close the fingers
-    above the object. The grasp only ever sinks, never rises, and only when the
-    seen top is `SINK_MIN_M` or more below the box's (a camera's top beside its
-    prism hump is a centimetre below the box top, by design of its grasp).
-    """
-    if target.points_world is None or len(target.points_world) == 0:
-        return pose
-    local = (target.points_world - pose[:3, 3]) @ pose[:3, :3]
-    under = ((np.abs(local[:, 0]) <= FINGER_HALF[0])
-             & (np.abs(local[:, 1]) <= GRIPPER_OPENING_M / 2))
-    if int(under.sum()) < MIN_SWEEP_POINTS:
-        return pose
-    T = target.T_world_obj
-    estimated_top = T[2, 3] + float(np.abs(T[2, :3]) @ np.asarray(target.size)) / 2
-    depth = estimated_top - pose[2, 3]
-    seen_top = float(target.points_world[under, 2].max())
-    if seen_top - depth >= pose[2, 3] - SINK_MIN_M:
-        return pose
-    lowered = pose.copy()
-    lowered[2, 3] = seen_top - depth
-    return lowered
-
-
 def _wrist_turn(T_world_tcp: np.ndarray, T_home: np.ndarray) -> float:
     """Angle (rad) between the TCP x axes of a grasp and of the home posture."""
     return float(np.arccos(np.clip(T_world_tcp[:3, 0] @ T_home[:3, 0], -1, 1)))
@@ -242,7 +191,7 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
     top (`grasping.seen_grasps`), ranked below them; ``confident_only``: none placed by a
     pose the scene did not confirm (`is_confident`), which are then not even posed;
     ``shallow``: the seen-top grasps of `SHALLOW_CATEGORIES` at their shallow depth too."""
-    T, kept = _upright_frame(target)
+    T, kept = upright_frame(target)
     points = None
     if target.points_world is not None and len(target.points_world):
         points = (target.points_world - T[:3, 3]) @ T[:3, :3]
@@ -254,7 +203,7 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
             continue
         if g.T_obj_tcp[1, 2] < -TOP_DOWN_COS and T[2, 1] > TOP_DOWN_COS:
             # Approaching down the canonical y axis of an object standing up.
-            pose = _down_to_seen_top(_levelled(T) @ g.T_obj_tcp, target)
+            pose = down_to_seen_top(levelled(T) @ g.T_obj_tcp, target)
         else:
             pose = T @ g.T_obj_tcp
         poses.append((g.name, pose, g.width, g.prior))
@@ -274,22 +223,6 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
         if grasp is not None:
             out.append(grasp)
     return sorted(out, key=lambda gr: -gr.score)
-
-
-def _upright_frame(target: ObjectBelief) -> tuple[np.ndarray, tuple[str, ...] | None]:
-    """The pose to place the category's grasps by, and which grasps (None: all).
-
-    An object whose up axis points more than 30 deg below the horizon and whose grasped
-    features look the same turned over (`grasps.TURNED_OVER`: an upside-down mug's handle,
-    a camera on its top) is grasped as the same object standing up: its pose turned by the
-    half turn, and only the grasps that still hold. Its own grasps would all come from
-    below. An object lying on its side keeps its own.
-    """
-    turn = turned_over(target.category)
-    if turn is None or target.T_world_obj[2, 1] >= -UPSIDE_DOWN_SIN:
-        return target.T_world_obj, None
-    half_turn, kept = turn
-    return target.T_world_obj @ half_turn, kept
 
 
 def _repeats_a_failure(pose: np.ndarray, failed: tuple[np.ndarray, ...]) -> bool:
