@@ -10,7 +10,9 @@ with fewer than 32 visible pixels are ignored (COCO's crowd rule). Category
 accuracy: the share of detections matched to an object (mask IoU >= 0.5)
 that name its category. Time: `InstanceDetector.detect` on one frame with
 2 torch threads (network and grouping), median and mean; ``--no-mirror``
-measures the network's one pass, without its mirror image's average.
+measures the network's one pass, without its mirror image's average;
+``--no-classifier`` names categories by the pixels' votes alone where the
+checkpoint folder holds a crop classifier (`perception.category_net`).
 """
 
 from __future__ import annotations
@@ -74,6 +76,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--no-mirror", action="store_true",
                         help="one pass of the network, without its mirror image's average")
+    parser.add_argument("--no-classifier", action="store_true",
+                        help="categories by the pixels' votes alone, without the crop"
+                             " classifier the checkpoint folder holds")
     args = parser.parse_args()
     if args.frames < 1:
         raise SystemExit(f"benchmarks.detector: error: --frames must be at least 1, got"
@@ -83,7 +88,8 @@ def main() -> None:
     from perception.detector import InstanceDetector
 
     torch.set_num_threads(args.threads)
-    detector = InstanceDetector.from_checkpoint(args.detector, mirror=not args.no_mirror)
+    detector = InstanceDetector.from_checkpoint(args.detector, mirror=not args.no_mirror,
+                                                classifier=not args.no_classifier)
     rows, stats = {}, []
     for layout, n in parse_rows(args.rows, "benchmarks.detector"):
         summary, times = measure(layout, n, args.frames, detector)
@@ -97,6 +103,8 @@ def main() -> None:
             stats.append("  taken for another category: " + ", ".join(
                 f"{truth} as {seen} {n}" for truth, seen, n in summary["confusions"][:8]))
     passes = "one pass" if args.no_mirror else "averaged with the mirror image"
+    if detector.classifier is not None:
+        passes += f", the crop classifier (votes' weight {detector.classifier[1]:g})"
     print(f"# Detector benchmark ({detector.checkpoint}, {passes}; test split, textured,"
           f" sensor noise, 640x480, {args.threads} threads)\n")
     print(table(rows))

@@ -22,12 +22,14 @@ from perception.commands.estimate import Estimate  # noqa: E402
 from perception.commands.eval_pose import EvalPose  # noqa: E402
 from perception.commands.gen_data import GenData  # noqa: E402
 from perception.commands.train import Train  # noqa: E402
+from perception.commands.train_category import TrainCategory  # noqa: E402
 from perception.commands.train_detector import TrainDetector  # noqa: E402
 from scenes.errors import UserError  # noqa: E402
 from sim.commands.render import Render  # noqa: E402
 
 COMMANDS = {"render": Render, "estimate": Estimate, "gen-data": GenData, "train": Train,
-            "train-detector": TrainDetector, "eval-pose": EvalPose, "pick": Pick, "view": View}
+            "train-detector": TrainDetector, "train-category": TrainCategory,
+            "eval-pose": EvalPose, "pick": Pick, "view": View}
 
 USER_ERRORS = (UserError, PermissionError, FileNotFoundError)
 """Errors printed as one line: the project's own, and the OS's about files the user named."""

@@ -22,6 +22,12 @@ from 90.7 to 26.8 %). Before estimation a detection loses the pixels on or
 below the frame's table plane and is eroded by up to ``erode_px`` (keeping
 at least half of it); the raw masks are what mask AP scores.
 
+A checkpoint folder that also holds a crop classifier (`perception.category_net`,
+``category.safetensors`` + ``category.json``) names each instance's category a second
+time: the classifier reads a crop of the instance's own mask, and its probabilities
+and the pixels' votes are multiplied, the votes raised to the weight its training
+chose on the val frames (`combine_categories`).
+
 Checkpoints: ``model.safetensors`` + ``config.json`` (the network's width,
 the training record), loaded without executing code from a file.
 """
@@ -38,6 +44,14 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch.nn import functional as F
 
+from perception.category_net import (
+    CategoryNet,
+    category_probabilities,
+    combine_categories,
+    has_category_checkpoint,
+    load_category_checkpoint,
+    object_crops,
+)
 from perception.checkpoint import BadCheckpoint
 from perception.detector_net import N_CLASSES, DetectorNet, downsample, network_input
 from perception.frames import BadFrame
@@ -81,26 +95,32 @@ class InstanceDetector:
     (90 -> 132 ms a frame in all, eighth run)."""
 
     def __init__(self, net: DetectorNet, grouping: GroupingConfig = GroupingConfig(),
-                 checkpoint: Path | None = None, mirror: bool = True):
+                 checkpoint: Path | None = None, mirror: bool = True,
+                 classifier: tuple[CategoryNet, float] | None = None):
         self.net = net.eval()
         self.grouping = grouping
         self.checkpoint = checkpoint
         self.mirror = mirror
+        self.classifier = classifier
+        """The crop classifier and the weight of the votes beside it (None: votes alone)."""
         self.name = "detector"
 
     @classmethod
     def from_checkpoint(cls, folder: str | Path | None = None,
                         grouping: GroupingConfig = GroupingConfig(),
-                        mirror: bool = True) -> InstanceDetector:
+                        mirror: bool = True, classifier: bool = True) -> InstanceDetector:
+        """The detector in ``folder`` (None: the shipped one), with the crop classifier the
+        folder holds unless not ``classifier``."""
         folder = Path(folder) if folder is not None else SHIPPED_DETECTOR
         net, _ = load_detector_checkpoint(folder)
-        return cls(net, grouping, folder, mirror)
+        second = (load_category_checkpoint(folder)
+                  if classifier and has_category_checkpoint(folder) else None)
+        return cls(net, grouping, folder, mirror, second)
 
     @torch.no_grad()
-    def outputs(self, rgb: np.ndarray, depth: np.ndarray) -> dict[str, torch.Tensor]:
-        """The network's outputs for one full-resolution frame (batch of 1), averaged with
-        its mirror image's where ``mirror``."""
-        small_rgb, small_depth = downsample(rgb, np.nan_to_num(depth, nan=0.0, posinf=0.0))
+    def outputs(self, small_rgb: np.ndarray, small_depth: np.ndarray) -> dict[str, torch.Tensor]:
+        """The network's outputs for one frame at half resolution (`downsample`; batch of
+        1), averaged with its mirror image's where ``mirror``."""
         x = network_input(torch.from_numpy(small_rgb)[None], torch.from_numpy(small_depth)[None])
         if not self.mirror:
             return self.net(x)
@@ -119,7 +139,20 @@ class InstanceDetector:
         if rgb.shape[0] % OUTPUT_STRIDE or rgb.shape[1] % OUTPUT_STRIDE:
             raise BadFrame(f"the detector takes frames whose sides are multiples of"
                            f" {OUTPUT_STRIDE}, got {rgb.shape[1]}x{rgb.shape[0]}; crop or pad")
-        return group_instances(self.outputs(rgb, depth), rgb.shape[:2], self.grouping)
+        small_rgb, small_depth = downsample(rgb, np.nan_to_num(depth, nan=0.0, posinf=0.0))
+        masks, votes, heights = grouped_instances(self.outputs(small_rgb, small_depth),
+                                                  rgb.shape[:2], self.grouping)
+        if self.classifier is not None and len(masks):
+            net, vote_weight = self.classifier
+            # The half-resolution pixels are the full-resolution even ones (`downsample`'s
+            # depth); a mask with none of them keeps the votes' category.
+            small_masks = masks[:, ::2, ::2]
+            seen = small_masks.any(axis=(1, 2))
+            probs = category_probabilities(net, *object_crops(small_rgb, small_depth,
+                                                              small_masks[seen]))
+            votes = votes.copy()
+            votes[seen] = combine_categories(votes[seen], probs, vote_weight)
+        return instances_as_detections(masks, votes, heights, self.grouping)
 
 
 def mirror_average(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -145,11 +178,12 @@ def mirror_average(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
             "offset": (out["offset"][:1] + back["offset"]) / 2}
 
 
-@torch.no_grad()
 def group_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
                     config: GroupingConfig = GroupingConfig(),
                     stride: int = OUTPUT_STRIDE) -> list[Detection]:
-    """Detections of one frame from the network's outputs (Panoptic-DeepLab grouping).
+    """Detections of one frame from the network's outputs (Panoptic-DeepLab grouping),
+    highest score first: each instance's category is the one its pixels vote for, its score
+    the centre's height times that category's mean probability over the mask.
 
     Args:
         outputs: ``semantic`` (1, 7, h, w), ``center`` (1, 1, h, w), ``offset``
@@ -157,12 +191,44 @@ def group_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
         size: (H, W) of the masks to return; output pixel (i, j) is pixel
             (stride i, stride j) of them.
     """
+    return instances_as_detections(*grouped_instances(outputs, size, config, stride), config)
+
+
+def instances_as_detections(masks: np.ndarray, votes: np.ndarray, heights: np.ndarray,
+                            config: GroupingConfig = GroupingConfig()) -> list[Detection]:
+    """Detections, highest score first, of instances ``masks`` (K, H, W) bool, by their
+    category probabilities ``votes`` (K, 6) and centre ``heights`` (K,): the category
+    most probable, the score its probability times the height (those below
+    ``config.min_score`` dropped)."""
+    detections = []
+    for mask, p, height in zip(masks, votes, heights, strict=True):
+        category = int(p.argmax())
+        score = float(height) * float(p[category])
+        if score >= config.min_score:
+            detections.append(Detection(mask, CATEGORIES[category], score))
+    detections.sort(key=lambda d: -d.score)
+    return detections
+
+
+@torch.no_grad()
+def grouped_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
+                      config: GroupingConfig = GroupingConfig(), stride: int = OUTPUT_STRIDE
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The instances of one frame (Panoptic-DeepLab grouping), before they are named.
+
+    Args: as `group_instances`'.
+    Returns:
+        masks (K, H, W) bool, votes (K, 6) the mean class probabilities over each mask
+        (`CATEGORIES`' order, summing to at most 1), heights (K,) of their centre peaks;
+        instances of fewer than ``config.min_pixels`` pixels left out.
+    """
+    none = (np.zeros((0, *size), bool), np.zeros((0, N_CLASSES - 1)), np.zeros(0))
     heat = outputs["center"][0, 0].float()
     peaks = (heat == F.max_pool2d(heat[None, None], config.nms_kernel, 1,
                                   config.nms_kernel // 2)[0, 0]) & (heat > config.center_threshold)
     py, px = torch.nonzero(peaks, as_tuple=True)
     if len(py) == 0:
-        return []
+        return none
     heights = heat[py, px]
     order = torch.argsort(heights, descending=True)
     py, px, heights = py[order].float(), px[order].float(), heights[order]
@@ -188,10 +254,12 @@ def group_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
                           mode="bilinear", padding_mode="border", align_corners=False)[0]
     offset = F.grid_sample(outputs["offset"].float(), grid, mode="bilinear",
                            padding_mode="border", align_corners=False)[0]
-    foreground = probs.argmax(0) != 0
+    # Object pixels: some category more probable than the background (what argmax != 0
+    # says, ties to the background alike), at 0.2 ms where the argmax takes 28 ms.
+    foreground = probs[1:].amax(0) > probs[0]
     fy, fx = torch.nonzero(foreground, as_tuple=True)
     if len(fy) == 0:
-        return []
+        return none
     cy = ys[fy] + offset[0, fy, fx]
     cx = xs[fx] + offset[1, fy, fx]
     nearest = ((cy[:, None] - py[None]) ** 2 + (cx[:, None] - px[None]) ** 2).argmin(1)
@@ -200,18 +268,12 @@ def group_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
     votes = torch.zeros((len(py), N_CLASSES - 1)).index_add_(0, nearest, probs[1:, fy, fx].T)
     labels = np.full((H, W), -1, np.int64)
     labels[fy.numpy(), fx.numpy()] = nearest.numpy()
-    detections = []
-    for k in range(len(py)):
-        n = int(counts[k])
-        if n < config.min_pixels:
-            continue
-        category = int(votes[k].argmax())
-        score = float(heights[k]) * float(votes[k, category]) / n
-        if score < config.min_score:
-            continue
-        detections.append(Detection(labels == k, CATEGORIES[category], score))
-    detections.sort(key=lambda d: -d.score)
-    return detections
+    kept = [k for k in range(len(py)) if int(counts[k]) >= config.min_pixels]
+    if not kept:
+        return none
+    masks = np.stack([labels == k for k in kept])
+    mean_votes = (votes[kept] / counts[kept, None]).numpy().astype(np.float64)
+    return masks, mean_votes, heights[kept].numpy().astype(np.float64)
 
 
 @dataclass(frozen=True)

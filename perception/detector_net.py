@@ -79,17 +79,20 @@ def network_input(rgb: torch.Tensor, depth: torch.Tensor) -> torch.Tensor:
     return torch.cat([colour, centred[:, None], valid[:, None].float()], dim=1)
 
 
-def _conv(cin: int, cout: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
+def conv3x3(cin: int, cout: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
+    """3 x 3 convolution, batch norm, ReLU."""
     return nn.Sequential(
         nn.Conv2d(cin, cout, 3, stride, padding=dilation, dilation=dilation, bias=False),
         nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
 
 
-class _Residual(nn.Module):
+class Residual(nn.Module):
+    """Two 3 x 3 convolutions added to their input (ResNet's basic block)."""
+
     def __init__(self, channels: int, dilation: int = 1):
         super().__init__()
         self.body = nn.Sequential(
-            _conv(channels, channels, dilation=dilation),
+            conv3x3(channels, channels, dilation=dilation),
             nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation, bias=False),
             nn.BatchNorm2d(channels))
 
@@ -102,7 +105,7 @@ class _Up(nn.Module):
 
     def __init__(self, cin: int, cskip: int, cout: int):
         super().__init__()
-        self.fuse = _conv(cin + cskip, cout)
+        self.fuse = conv3x3(cin + cskip, cout)
 
     def forward(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
         x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
@@ -116,14 +119,14 @@ class DetectorNet(nn.Module):
         super().__init__()
         c1, c2, c3, c4, d3, d2, d1 = (max(8, int(round(c * width)))
                                       for c in (24, 48, 96, 160, 96, 64, 32))
-        self.stem = nn.Sequential(_conv(INPUT_CHANNELS, c1, 2), _conv(c1, c1))
-        self.down2 = nn.Sequential(_conv(c1, c2, 2), _Residual(c2))
-        self.down3 = nn.Sequential(_conv(c2, c3, 2), _Residual(c3), _Residual(c3))
-        self.down4 = nn.Sequential(_conv(c3, c4, 2), _Residual(c4), _Residual(c4, dilation=2))
+        self.stem = nn.Sequential(conv3x3(INPUT_CHANNELS, c1, 2), conv3x3(c1, c1))
+        self.down2 = nn.Sequential(conv3x3(c1, c2, 2), Residual(c2))
+        self.down3 = nn.Sequential(conv3x3(c2, c3, 2), Residual(c3), Residual(c3))
+        self.down4 = nn.Sequential(conv3x3(c3, c4, 2), Residual(c4), Residual(c4, dilation=2))
         self.up3, self.up2, self.up1 = _Up(c4, c3, d3), _Up(d3, c2, d2), _Up(d2, c1, d1)
-        self.semantic = nn.Sequential(_conv(d1, d1), nn.Conv2d(d1, N_CLASSES, 1))
-        self.center = nn.Sequential(_conv(d1, d1), nn.Conv2d(d1, 1, 1))
-        self.offset = nn.Sequential(_conv(d1, d1), nn.Conv2d(d1, 2, 1))
+        self.semantic = nn.Sequential(conv3x3(d1, d1), nn.Conv2d(d1, N_CLASSES, 1))
+        self.center = nn.Sequential(conv3x3(d1, d1), nn.Conv2d(d1, 1, 1))
+        self.offset = nn.Sequential(conv3x3(d1, d1), nn.Conv2d(d1, 2, 1))
         # A heatmap that starts near 0 everywhere (CenterNet's prior): peaks are rare.
         nn.init.constant_(self.center[-1].bias, -4.0)
 

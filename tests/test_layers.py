@@ -100,7 +100,7 @@ def test_each_layer_owns_its_commands():
     from grasping.cli import COMMANDS
 
     owner = {"render": "sim", "gen-data": "perception", "train": "perception",
-             "train-detector": "perception",
+             "train-detector": "perception", "train-category": "perception",
              "eval-pose": "perception", "estimate": "perception", "pick": "grasping",
              "view": "grasping"}
     assert {name: cls.__module__.split(".")[0] for name, cls in COMMANDS.items()} == owner

@@ -171,3 +171,38 @@ def test_mirror_average_of_a_frame_and_its_exact_mirror_gives_the_frame_back():
     torch.testing.assert_close(out["offset"], one["offset"] / 2)
     with pytest.raises(ValueError, match="batch of 2"):
         mirror_average(one)
+
+
+def _mug_minded_classifier():
+    """A crop classifier that names every crop a mug (probability 0.97)."""
+    from perception.category_net import CategoryNet
+
+    net = CategoryNet().eval()
+    last = net.head[-1]
+    torch.nn.init.zeros_(last.weight)
+    with torch.no_grad():
+        last.bias.copy_(torch.tensor([0.0, 0.0, 0.0, 0.0, 0.0, 5.0]))
+    return net
+
+
+def test_a_crop_classifier_names_detections_as_far_as_its_weight_lets_it(monkeypatch):
+    inst, sem = _scene()  # the detector's half-resolution input: frames twice the size
+    frame = np.zeros((240, 320, 3), np.uint8), np.ones((240, 320), np.float32)
+    detector = InstanceDetector(DetectorNet(width=0.25))
+    monkeypatch.setattr(detector, "outputs", lambda rgb, depth: _perfect_outputs(inst, sem))
+    alone = detector.detect(*frame)
+    assert sorted(d.category for d in alone) == ["bottle", "bottle", "can"]
+    detector.classifier = (_mug_minded_classifier(), 0.0)  # the classifier alone
+    assert [d.category for d in detector.detect(*frame)] == ["mug"] * 3
+    detector.classifier = (_mug_minded_classifier(), 1.0)  # votes of 0.9997 outweigh it
+    assert sorted(d.category for d in detector.detect(*frame)) == ["bottle", "bottle", "can"]
+
+
+def test_a_checkpoint_folder_with_a_classifier_brings_it_along(tmp_path):
+    from perception.category_net import save_category_checkpoint
+
+    save_detector_checkpoint(tmp_path / "ckpt", DetectorNet(width=0.25), 0.25)
+    assert InstanceDetector.from_checkpoint(tmp_path / "ckpt").classifier is None
+    save_category_checkpoint(tmp_path / "ckpt", _mug_minded_classifier(), 0.5)
+    assert InstanceDetector.from_checkpoint(tmp_path / "ckpt").classifier[1] == 0.5
+    assert InstanceDetector.from_checkpoint(tmp_path / "ckpt", classifier=False).classifier is None

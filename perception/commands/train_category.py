@@ -1,0 +1,68 @@
+"""`inkl-grasp train-category`: the detector's crop classifier on rendered frames, resumable."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from scenes.errors import UserError
+
+
+@dataclass
+class TrainCategory:
+    """Train the crop classifier that names each detection's category a second time
+    (`perception.category_net`) on `gen-data --target detector` frames (resumes when RUN
+    holds a run). Copy RUN/last/category.* into a detector checkpoint folder to use it."""
+
+    data: tuple[Path, ...]
+    """Folders of training frames (gen-data --target detector); several train as one set."""
+    val: Path
+    """Folder of validation frames: the detector's detections there choose the weight of its
+    votes beside the classifier."""
+    out: Path
+    """Run folder: last/ (category.safetensors, category.json), train_state.pt, val.csv."""
+    detector: Path | None = None
+    """Detector checkpoint folder whose detections validate the classifier (None: the
+    shipped one)."""
+    epochs: int = 6
+    """Passes over the crops (the learning-rate schedule spans them)."""
+    batch_size: int = 128
+    """Crops per step."""
+    lr: float = 2e-3
+    """Peak learning rate (one-cycle)."""
+    threads: int = 2
+    """torch CPU threads."""
+    seed: int = 0
+    """Seeds the crops' framing, sampling, augmentation and initialisation."""
+    detector_crops: bool = False
+    """Also train on the detector's detections on the training frames that match an object
+    (the masks it sees at run time; not yet measured)."""
+
+    def run(self) -> None:
+        from perception.category_train import CategoryTrainConfig, train_category
+        from perception.detector import SHIPPED_DETECTOR, load_detector_checkpoint
+        from perception.detector_data import load_detector_shard
+        from perception.detector_train import check_distinct_frames
+        from scenes.files import ensure_writable_dir
+
+        for name, value in (("--epochs", self.epochs), ("--batch-size", self.batch_size),
+                            ("--threads", self.threads)):
+            if value < 1:
+                raise UserError(f"{name} must be at least 1, got {value}")
+        if not self.lr > 0:
+            raise UserError(f"--lr must be positive, got {self.lr}")
+        for folder in (*self.data, self.val):
+            shards = sorted(Path(folder).glob("frames_*.npz"))
+            if not shards:
+                raise UserError(f"{folder} holds no detector frames; write them with"
+                                " `inkl-grasp gen-data --target detector --out`")
+            load_detector_shard(shards[0])
+        detector = self.detector if self.detector is not None else SHIPPED_DETECTOR
+        load_detector_checkpoint(detector)
+        check_distinct_frames(self.data)
+        ensure_writable_dir(self.out)
+        config = CategoryTrainConfig(epochs=self.epochs, batch_size=self.batch_size,
+                                     lr=self.lr, threads=self.threads, seed=self.seed,
+                                     detector_crops=self.detector_crops)
+        last = train_category(config, self.data, self.val, detector, self.out)
+        print(f"category classifier checkpoint: {last}")
