@@ -26,7 +26,8 @@ A checkpoint folder that also holds a crop classifier (`perception.category_net`
 ``category.safetensors`` + ``category.json``) names each instance's category a second
 time: the classifier reads a crop of the instance's own mask, and its probabilities
 and the pixels' votes are multiplied, the votes raised to the weight its training
-chose on the val frames (`combine_categories`).
+chose on the val frames (`combine_categories`). The score stays the votes' own
+probability of the category so named, times the centre's height.
 
 Checkpoints: ``model.safetensors`` + ``config.json`` (the network's width,
 the training record), loaded without executing code from a file.
@@ -150,8 +151,12 @@ class InstanceDetector:
             seen = small_masks.any(axis=(1, 2))
             probs = category_probabilities(net, *object_crops(small_rgb, small_depth,
                                                               small_masks[seen]))
-            votes = votes.copy()
-            votes[seen] = combine_categories(votes[seen], probs, vote_weight)
+            # The classifier names the category; the score stays the votes' (a pick takes
+            # detections scoring 0.3 or more, and the product's sharper probabilities lifted
+            # doubtful ones over it: in 10-object piles half as many were set aside).
+            named = votes.copy()
+            named[seen] = combine_categories(votes[seen], probs, vote_weight)
+            return instances_as_detections(masks, votes, heights, self.grouping, named)
         return instances_as_detections(masks, votes, heights, self.grouping)
 
 
@@ -195,15 +200,18 @@ def group_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
 
 
 def instances_as_detections(masks: np.ndarray, votes: np.ndarray, heights: np.ndarray,
-                            config: GroupingConfig = GroupingConfig()) -> list[Detection]:
-    """Detections, highest score first, of instances ``masks`` (K, H, W) bool, by their
-    category probabilities ``votes`` (K, 6) and centre ``heights`` (K,): the category
-    most probable, the score its probability times the height (those below
-    ``config.min_score`` dropped)."""
+                            config: GroupingConfig = GroupingConfig(),
+                            categories: np.ndarray | None = None) -> list[Detection]:
+    """Detections, highest score first, of instances ``masks`` (K, H, W) bool, by the
+    pixels' mean class probabilities ``votes`` (K, 6) and the centre ``heights`` (K,): the
+    category the most probable by ``categories`` (K, 6; the votes where None), the score
+    the votes' probability of it times the height (those below ``config.min_score``
+    dropped)."""
+    categories = votes if categories is None else categories
     detections = []
-    for mask, p, height in zip(masks, votes, heights, strict=True):
+    for mask, p, v, height in zip(masks, categories, votes, heights, strict=True):
         category = int(p.argmax())
-        score = float(height) * float(p[category])
+        score = float(height) * float(v[category])
         if score >= config.min_score:
             detections.append(Detection(mask, CATEGORIES[category], score))
     detections.sort(key=lambda d: -d.score)

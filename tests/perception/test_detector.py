@@ -193,7 +193,10 @@ def test_a_crop_classifier_names_detections_as_far_as_its_weight_lets_it(monkeyp
     alone = detector.detect(*frame)
     assert sorted(d.category for d in alone) == ["bottle", "bottle", "can"]
     detector.classifier = (_mug_minded_classifier(), 0.0)  # the classifier alone
-    assert [d.category for d in detector.detect(*frame)] == ["mug"] * 3
+    renamed = detector.detect(*frame)
+    assert [d.category for d in renamed] == ["mug"] * 3
+    # The score stays the votes' probability of the category named: no vote for a mug.
+    assert max(d.score for d in renamed) < 1e-3 < min(d.score for d in alone)
     detector.classifier = (_mug_minded_classifier(), 1.0)  # votes of 0.9997 outweigh it
     assert sorted(d.category for d in detector.detect(*frame)) == ["bottle", "bottle", "can"]
 
