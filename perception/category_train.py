@@ -53,13 +53,16 @@ from scenes.instance import CATEGORIES
 class CategoryTrainConfig:
     """One crop-classifier training run."""
 
-    epochs: int = 8
+    epochs: int = 6
     """Passes over the crops (the one-cycle schedule spans them)."""
     batch_size: int = 128
+    """Crops per step."""
     lr: float = 2e-3
     """Peak learning rate (one-cycle)."""
     weight_decay: float = 1e-4
+    """AdamW's decoupled weight decay."""
     label_smoothing: float = 0.05
+    """Cross-entropy's label smoothing."""
     min_pixels: int = 16
     """Objects with fewer visible half-resolution pixels give no crop (the detector drops
     detections of fewer than 32 full-resolution pixels, 8 here)."""
@@ -70,7 +73,9 @@ class CategoryTrainConfig:
     mask_jitter: float = 0.3
     """Share of crops whose mask grows (half of them) or shrinks by one pixel at a step."""
     threads: int = 2
+    """torch CPU threads."""
     seed: int = 0
+    """Seeds the crops' framing, sampling, augmentation and initialisation."""
 
 
 def training_crops(folders: Sequence[str | Path], min_pixels: int = 16, seed: int = 0,
