@@ -214,6 +214,10 @@ def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val:
     torch.manual_seed(config.seed)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    state_path = out / "train_state.pt"
+    state = torch.load(state_path, weights_only=True) if state_path.exists() else None
+    if state is not None and int(state["epoch"]) >= config.epochs:
+        return out / "last"  # finished: no crops to gather, nothing to validate
     crops, scalars, labels = training_crops(data, config.min_pixels, config.seed,
                                             detector if config.detector_crops else None,
                                             progress)
@@ -224,9 +228,7 @@ def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val:
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, config.lr,
                                                 total_steps=config.epochs * steps_per_epoch)
     first_epoch = 0
-    state_path = out / "train_state.pt"
-    if state_path.exists():
-        state = torch.load(state_path, weights_only=True)
+    if state is not None:
         net.load_state_dict(state["net"])
         opt.load_state_dict(state["opt"])
         sched.load_state_dict(state["sched"])
