@@ -12,7 +12,8 @@ the GRASP-NOTES.md measurements (what held each category 5/5):
 - bowl: rim pinch, tilted to close along the wall normal (wall slope ~28 deg);
 - mug: rim pinch away from the handle; the handle, top-down; the body when
   narrow enough; last, the rim pinch approached across the rim, which takes a
-  mug lying on its side (`across_the_rim`);
+  mug lying on its side (`across_the_rim`); on its side, the rim is pinched at
+  its level points too (`level_rim_phis`);
 - camera: top-down across the body depth, beside the lens (a centred grasp
   hits the lens);
 - laptop: the lid's top edge, or its side edges, closing across the lid (a
@@ -158,6 +159,18 @@ def across_the_rim(grasp: CanonicalGrasp, deg: float) -> CanonicalGrasp:
     return CanonicalGrasp("rim_across", grasp.T_obj_tcp @ turn, grasp.width, RIM_ACROSS_PRIOR)
 
 
+def level_rim_phis(table_up: np.ndarray) -> np.ndarray:
+    """Angles (rad) about a lying mug's axis of its rim's two level points, where the rim's
+    radial is square to ``table_up`` (3,), the table normal in the canonical frame, and
+    `MUG_HANDLE_CLEAR_RAD` or more from the handle. Pinched there, approached along the
+    axis into the mouth, the hand's long palm lies level above the table; the 9 evenly spaced
+    angles lie up to 14 deg off them, and on three lying mugs of a pile every one of their
+    pinches put the palm into the table."""
+    phi = np.arctan2(-float(table_up[0]), float(table_up[2]))
+    both = np.mod([phi, phi + np.pi], 2 * np.pi)
+    return both[(both >= MUG_HANDLE_CLEAR_RAD) & (both <= 2 * np.pi - MUG_HANDLE_CLEAR_RAD)]
+
+
 def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None = None,
                      table_up: np.ndarray = Y_UP) -> list[CanonicalGrasp]:
     """Every canonical grasp of a ``category`` object of extents ``size`` (x, y, z).
@@ -183,8 +196,11 @@ def canonical_grasps(category: str, size: np.ndarray, points: np.ndarray | None 
         diameter = sz
         axis_x = -sx / 2 + diameter / 2  # the handle widens the box toward +x
         phis = np.linspace(MUG_HANDLE_CLEAR_RAD, 2 * np.pi - MUG_HANDLE_CLEAR_RAD, 9)
+        on_its_side = abs(float(table_up[1])) < RIM_ACROSS_COS  # its rim stands up
+        if on_its_side:
+            phis = np.concatenate([phis, level_rim_phis(table_up)])
         grasps = rim_grasps(diameter / 2, top, 0.0, 1.0, phis, centre=(axis_x, 0.0))
-        if abs(float(table_up[1])) < RIM_ACROSS_COS:  # on its side: its rim stands up
+        if on_its_side:
             grasps += [across_the_rim(g, deg) for g in grasps for deg in RIM_ACROSS_DEG]
         handle_x = sx / 2 - 0.009  # the handle's outer upright
         grasps.append(CanonicalGrasp("handle", tcp_pose([handle_x, 0.0, 0.0], DOWN,

@@ -208,6 +208,73 @@ def low_enough_to_lie(points: np.ndarray, plane: TablePlane, diameter: float,
     return float(np.percentile(plane.height(points), 98)) <= (1.0 + margin) * diameter
 
 
+BODY_RIDGE_SHARE = 0.5
+"""A lying mug's ridge (its top's points, `VESSEL_TOP_M`) runs along this share of its length
+or more where it is the body's: a handle standing up tops it over a few centimetres."""
+
+
+def lying_body(points: np.ndarray, plane: TablePlane, axis: np.ndarray, centre: np.ndarray,
+               diameter: float, length: float) -> tuple[np.ndarray, float]:
+    """(centre (3,), diameter) of a revolved body lying on the table along ``axis`` (3,),
+    in the table plane, read off its seen ridge: a cylinder on its side rises its diameter
+    above the table, with its ridge over its axis. ``centre`` (3,) is a point of the axis,
+    moved across it to under the ridge. Where the ridge is not the body's (shorter than
+    `BODY_RIDGE_SHARE` of ``length``: a mug's handle standing up), or too few points show,
+    ``centre`` and ``diameter`` are returned as given.
+    """
+    if len(points) < MIN_POINTS:
+        return centre, diameter
+    height = plane.height(points)
+    ridge = points[height > np.percentile(height, 98) - VESSEL_TOP_M]
+    along = (ridge - centre) @ axis
+    if len(ridge) < MIN_PART_POINTS or np.ptp(along) < BODY_RIDGE_SHARE * length:
+        return centre, diameter
+    across = np.cross(plane.normal, axis)
+    across /= np.linalg.norm(across)
+    return (centre + float(np.median((ridge - centre) @ across)) * across,
+            float(np.percentile(height, 98)))
+
+
+INSIDE_SHARE = 0.6
+"""A lying vessel's points nearer its axis than this share of its radius lie inside its
+side: its base's face, or its inside seen through its mouth (`open_end`)."""
+END_ON_COS = 0.2
+"""A lying vessel's axis within asin(this) of square to the line of sight shows neither end."""
+END_SHARE = 0.75
+"""`open_end` decides where at least this share of the inside points lie on one side."""
+
+
+def open_end(points: np.ndarray, axis: np.ndarray, centre: np.ndarray, radius: float
+             ) -> float | None:
+    """Which way along ``axis`` (3,) from ``centre`` (3,) the mouth of a vessel lying on its
+    side opens, +1 or -1, read off its camera-frame ``points`` (N, 3); None where they do
+    not tell.
+
+    Of the end toward the camera, the camera sees the face: the base's face is a disc at
+    that end, inside the side's radius; a mouth shows none, but through it the inside of the
+    far end, the vessel's bottom. So the points inside the radius (`INSIDE_SHARE`) lie on the
+    camera's half where the base faces it, on the far half where the mouth does. The
+    network, which sees a vessel on its side far less often than standing, puts its mouth at
+    the base about as often as not.
+    """
+    sight = centre / np.linalg.norm(centre)  # the camera is the frame's origin
+    toward_camera = -float(np.sign(sight @ axis))
+    if abs(float(sight @ axis)) < END_ON_COS:
+        return None
+    rel = points - centre
+    along = rel @ axis
+    radial = np.linalg.norm(rel - np.outer(along, axis), axis=1)
+    inside = along[radial < INSIDE_SHARE * radius]
+    if len(inside) < MIN_PART_POINTS:
+        return None
+    near = float(np.mean(np.sign(inside) == toward_camera))
+    if near >= END_SHARE:
+        return -toward_camera  # the base's face: the mouth is the far end
+    if near <= 1.0 - END_SHARE:
+        return toward_camera
+    return None
+
+
 FLAT_PART_M = 0.03
 """A laptop's flat part: its points within this of its lowest (a standing lid or base
 rises above it)."""

@@ -30,10 +30,11 @@ plane (`perception.table`), an estimate is corrected in these cases:
 4. Cans upright: a can is a cylinder, so its in-plane centre comes from a
    circle of the estimated radius fitted to the side between 20 and 80 % of
    its height (a bottle's shoulders and a bowl's open top do not fit one).
-5. Lying (bottle, can with the up axis within ``lying_deg`` of the plane,
-   its seen top no higher than its diameter allows): the symmetry axis is
-   laid flat and the centre put one radius above the table. One leaning on
-   another in a pile rises higher, and keeps the network's tilt.
+5. Lying (bottle, can, mug with the up axis within ``lying_deg`` of the
+   plane, its seen top no higher than its body's diameter allows): the
+   axis is laid flat and the body's axis put one radius above the table.
+   One leaning on another in a pile rises higher, and keeps the network's
+   tilt.
 6. Open vessels (bowl, mug) upright or upside down: which, the points say.
    Seen from above, an upright vessel's middle is its inside, well below
    its rim; an upside-down one's middle is its base, its highest part. (In
@@ -98,7 +99,9 @@ from perception.table_fits import (
     extend_hidden_sides,
     flat_part_height,
     low_enough_to_lie,
+    lying_body,
     off_table,
+    open_end,
     open_side_up,
     round_width,
     snap_to_footprint,
@@ -140,6 +143,15 @@ class TableRefineConfig:
     border_px: int = 2
     """A mask within this many pixels of the image's edge (at least 1: touching it) is cut
     off by it."""
+    lying_vessel_categories: tuple[str, ...] = ("mug",)
+    """Open vessels laid flat like a bottle or a can where the network's axis lies within
+    ``lying_deg`` of the table plane and the seen top no higher than the body's diameter
+    allows: a mug in a pile often lies on its side, and only a pose the scene confirmed places
+    the pinches of its rim (`planner`). Its diameter, the axis's place across the table and
+    which end is the mouth are read off the points (`lying_body`, `open_end`): the network
+    made lying mugs 1-2 cm too narrow and put the mouth at the base. Of 24 single mugs that
+    a pile laid on their side (seeds 0-39, detector masks), 9 were laid flat and 9 picked,
+    against 7 picked before; the network called 10 of the others upright."""
     lying_margin: float = 0.3
     """A bottle or can whose seen top rises above its diameter times 1 + this is not lying
     on the table (in a pile it leans on another): it keeps the network's tilt."""
@@ -204,6 +216,20 @@ class TableRefineConfig:
     on its lid's back and is left as the network gave it."""
 
 
+def body_diameter(category: str, size: np.ndarray) -> float:
+    """Diameter (m) of the revolved body of a ``category`` object of box ``size`` (x, y, z):
+    a mug's box reaches out to its handle along x, so its body is z wide."""
+    return float(size[2] if category == "mug" else size[0])
+
+
+def body_axis_offset(category: str, size: np.ndarray) -> np.ndarray:
+    """(3,) canonical offset from the box centre to the body's axis: toward -x for a mug,
+    whose handle widens its box toward +x (`grasping.grasps`), zero otherwise."""
+    if category != "mug":
+        return np.zeros(3)
+    return np.array([(float(size[2]) - float(size[0])) / 2, 0.0, 0.0])
+
+
 def _leans(points: np.ndarray, plane: TablePlane, box: Footprint, size: np.ndarray,
            config: TableRefineConfig, cut: bool) -> bool:
     """Whether a bowl called upright leans against another: its points rise higher than a
@@ -226,12 +252,25 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     if off_table(estimate, points, plane, config.off_table_m):
         return estimate
     tilt = angle_deg(R[:, 1], n)
-    if (estimate.category in LYING_CATEGORIES and abs(90.0 - tilt) < config.lying_deg
-            and low_enough_to_lie(points, plane, size[0], config.lying_margin)):
+    lies = estimate.category in LYING_CATEGORIES or (
+        estimate.category in config.lying_vessel_categories)
+    if (lies and abs(90.0 - tilt) < config.lying_deg
+            and low_enough_to_lie(points, plane, body_diameter(estimate.category, size),
+                                  config.lying_margin)):
         y = R[:, 1] - (R[:, 1] @ n) * n
         R = turn_onto(R[:, 1], y / np.linalg.norm(y)) @ R
-        t = t + (size[0] / 2 - plane.height(t)) * n
-        return replace(estimate, R=R, t=t, refinement="lying")
+        # The body's axis, one radius above the table (a mug's box reaches out to its handle).
+        offset = R @ body_axis_offset(estimate.category, size)
+        axis, diameter = t + offset, body_diameter(estimate.category, size)
+        if estimate.category in config.lying_vessel_categories:
+            axis, diameter = lying_body(points, plane, R[:, 1], axis, diameter, size[1])
+            size[0] += diameter - size[2]  # the handle keeps its reach
+            size[2] = diameter
+            offset = R @ body_axis_offset(estimate.category, size)
+            if open_end(points, R[:, 1], axis, diameter / 2) == -1.0:
+                R = R @ TURN_OVER  # its mouth at the other end, the handle kept
+        t = axis - offset + (diameter / 2 - plane.height(axis)) * n
+        return replace(estimate, R=R, t=t, size=size, refinement="lying")
     vessel = estimate.category in config.open_categories
     estimated_upside_down = vessel and 180.0 - tilt <= config.upright_deg
     if (tilt > config.upright_deg and not estimated_upside_down) or len(points) < MIN_POINTS:

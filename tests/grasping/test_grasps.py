@@ -2,6 +2,7 @@
 pinches approached across the rim."""
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from grasping.grasps import RIM_ACROSS_DEG, RIM_DEPTH_M, canonical_grasps, laptop_lid_grasps
@@ -81,3 +82,16 @@ def test_a_mug_lying_on_its_side_gets_rim_pinches_from_above():
     # The rim's own pinches come in level, one turned across the rim comes straight down.
     assert all(abs((lying @ g.T_obj_tcp[:3, 2])[2]) < 0.01 for g in rims)
     assert min((lying @ g.T_obj_tcp[:3, 2])[2] for g in across) < -np.cos(np.radians(10))
+
+
+def test_a_lying_mugs_rim_is_pinched_where_it_is_level():
+    size = np.array([0.115, 0.10, 0.08])
+    # On its side, the axis (y) along the world x, the handle (+x) 30 deg below level.
+    lying = np.array([[0.0, 1.0, 0.0], [0.866, 0.0, -0.5], [-0.5, 0.0, -0.866]])
+    grasps = canonical_grasps("mug", size, table_up=lying.T @ [0.0, 0.0, 1.0])
+    rims = [lying @ g.T_obj_tcp[:3, :3] for g in grasps if g.name == "rim"]
+    level = [R for R in rims if abs(R[2, 1]) < 1e-6 and abs(R[2, 2]) < 1e-6]
+    # The level point beside the handle is left out (30 deg from it), the other one kept:
+    # approached along the axis, closing across the wall level with the table.
+    assert len(level) == 1 and len(rims) == 10
+    assert abs(level[0][0, 2]) == pytest.approx(1.0)

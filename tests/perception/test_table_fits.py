@@ -7,6 +7,8 @@ from perception.table_fits import (
     cut_by_border,
     fit_circle_centre,
     flat_part_height,
+    lying_body,
+    open_end,
     round_width,
     turn_onto,
 )
@@ -60,3 +62,71 @@ def test_a_round_width_is_never_shorter_than_its_footprint():
                     top=0.05)
     assert round_width(np.array([0.10, 0.05, 0.10]), box) == pytest.approx(0.12)
     assert round_width(np.array([0.15, 0.05, 0.14]), box) == pytest.approx(0.14)
+
+
+def lying_cylinder_points(rng, axis_point, axis, radius, length, n=2000):
+    """The upper half of a cylinder's side lying on the table, as a camera above sees it."""
+    across = np.cross(UP, axis)
+    phi = rng.uniform(0, np.pi, n)
+    along = rng.uniform(-length / 2, length / 2, (n, 1))
+    return (axis_point + along * axis + radius * (np.cos(phi)[:, None] * across
+                                                   + np.sin(phi)[:, None] * UP))
+
+
+def test_a_lying_body_is_read_off_its_ridge():
+    rng = np.random.default_rng(3)
+    u, w = in_plane_basis(UP)
+    axis_point = table_centre() + 0.04 * UP
+    points = lying_cylinder_points(rng, axis_point, u, 0.04, 0.1)
+    # The network's axis 1 cm off to the side and 1 cm low, its diameter 1.6 cm short.
+    centre, diameter = lying_body(points, TABLE, u, axis_point + 0.01 * w - 0.01 * UP,
+                                  0.064, 0.1)
+    assert diameter == pytest.approx(0.08, abs=0.002)
+    assert abs((centre - axis_point) @ w) < 0.002  # moved across the axis, under the ridge
+    assert (centre - axis_point) @ UP == pytest.approx(-0.01, abs=1e-9)  # not up or down
+
+
+def test_a_handle_on_top_is_not_taken_for_the_body():
+    rng = np.random.default_rng(4)
+    u, w = in_plane_basis(UP)
+    axis_point = table_centre() + 0.035 * UP
+    body = lying_cylinder_points(rng, axis_point, u, 0.035, 0.1)
+    # A handle standing up 2.5 cm over the body, 3 cm long along the axis.
+    handle = axis_point + rng.uniform(-0.015, 0.015, (300, 1)) * u + \
+        rng.uniform(0.035, 0.06, (300, 1)) * UP
+    guess = axis_point + 0.01 * w
+    centre, diameter = lying_body(np.concatenate([body, handle]), TABLE, u, guess, 0.07, 0.1)
+    assert diameter == 0.07 and centre is guess
+    assert lying_body(body[:5], TABLE, u, guess, 0.07, 0.1) == (guess, 0.07)  # too few
+
+
+def lying_mug_points(rng, axis, mouth, radius=0.04, length=0.1):
+    """A mug on its side along ``axis`` (3,), its mouth at ``mouth`` (+1 or -1) along it, as
+    the camera at the origin sees it: the top of its side, and the face of the end toward
+    the camera, or, where that end is the mouth, its rim and the inside of its bottom."""
+    centre = table_centre() + radius * UP
+    side = lying_cylinder_points(rng, centre, axis, radius, length)
+    toward_camera = -np.sign(centre @ axis)
+    across = np.cross(UP, axis)
+    phi = rng.uniform(0, 2 * np.pi, 800)
+    ring = np.cos(phi)[:, None] * across + np.sin(phi)[:, None] * UP
+    if mouth == toward_camera:  # the rim, and the bottom inside at the far end
+        d = np.concatenate([rng.uniform(0.035, 0.04, 400), rng.uniform(0.0, 0.03, 400)])
+        at = np.where(np.arange(800) < 400, toward_camera * length / 2,
+                      -toward_camera * (length / 2 - 0.008))
+    else:  # the base's face, a disc at the near end
+        d = radius * np.sqrt(rng.uniform(0, 1, 800))
+        at = np.full(800, toward_camera * length / 2)
+    end = centre + at[:, None] * axis + d[:, None] * ring
+    return np.concatenate([side, end]), centre
+
+
+@pytest.mark.parametrize("mouth", [1.0, -1.0])
+def test_a_lying_mugs_mouth_is_told_from_its_base(mouth):
+    rng = np.random.default_rng(6)
+    u, w = in_plane_basis(UP)  # u runs toward the camera, w square to its line of sight
+    points, centre = lying_mug_points(rng, u, mouth)
+    assert open_end(points, u, centre + 0.01 * u, 0.04) == mouth  # the centre a bit off
+    assert open_end(points, -u, centre, 0.04) == -mouth
+    side_on, centre = lying_mug_points(rng, w, mouth)
+    assert open_end(side_on, w, centre, 0.04) is None  # neither end shows

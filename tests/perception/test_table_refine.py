@@ -86,10 +86,35 @@ def test_a_lying_can_is_laid_flat_one_radius_above_the_table():
     assert out.refinement == "lying"
     assert rotation_error_deg(out.R, R, symmetric=True) < 0.5
     assert TABLE.height(out.t) == pytest.approx(0.035, abs=1e-6)
-    # A lying mug is not a case the refinement knows: untouched.
+    # A lying mug is laid flat too, unless the config leaves it out.
+    mug_config = replace(CONFIG, lying_vessel_categories=())
     mug = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), np.zeros((0, 3)), TABLE,
-                          CONFIG)
+                          mug_config)
     assert mug.refinement == "" and mug.R is R_net
+
+
+def test_a_lying_mug_is_laid_flat_with_its_body_on_the_table():
+    # Handle toward +x; the body 8 cm across, its axis (y) along the table, the handle level.
+    size = np.array([0.11, 0.1, 0.08])
+    u, w = in_plane_basis(UP)
+    R = np.stack([w, u, np.cross(w, u)], axis=1)
+    axis_point = table_centre() + 0.04 * UP
+    t = axis_point + R @ np.array([0.015, 0.0, 0.0])  # the box reaches out to the handle
+    rng = np.random.default_rng(5)
+    phi = rng.uniform(-1.2, np.pi, 3000)  # the camera sees down its near side
+    along = rng.uniform(-0.05, 0.05, (3000, 1))
+    points = axis_point + along * u + 0.04 * (np.cos(phi)[:, None] * w
+                                               + np.sin(phi)[:, None] * UP)
+    # The network's kind of error on one: tipped 10 deg, 1 cm aside, 1.5 cm too narrow.
+    R_net = turn(np.cross(R[:, 1], UP), 10) @ R
+    net = PoseEstimate("mug", R_net, t + 0.01 * R[:, 0], size - [0.015, 0, 0.015], 1.0)
+    out = refine_estimate(net, points, TABLE, CONFIG)
+    assert out.refinement == "lying"
+    assert abs(out.R[:, 1] @ UP) < 1e-9
+    assert out.size[2] == pytest.approx(0.08, abs=0.002)
+    assert out.size[0] - out.size[2] == pytest.approx(0.03, abs=1e-9)  # the handle's reach
+    body_axis = out.t + out.R @ np.array([(out.size[2] - out.size[0]) / 2, 0.0, 0.0])
+    assert np.linalg.norm((body_axis - axis_point) - ((body_axis - axis_point) @ u) * u) < 0.003
 
 
 def test_a_bottle_leaning_on_another_keeps_its_tilt():
