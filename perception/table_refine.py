@@ -143,15 +143,15 @@ class TableRefineConfig:
     border_px: int = 2
     """A mask within this many pixels of the image's edge (at least 1: touching it) is cut
     off by it."""
-    lying_vessel_categories: tuple[str, ...] = ("mug",)
-    """Open vessels laid flat like a bottle or a can where the network's axis lies within
+    lay_mugs_flat: bool = True
+    """Lay a mug flat like a bottle or a can where the network's axis lies within
     ``lying_deg`` of the table plane and the seen top no higher than the body's diameter
-    allows: a mug in a pile often lies on its side, and only a pose the scene confirmed places
-    the pinches of its rim (`planner`). Its diameter, the axis's place across the table and
+    allows: a pile lays many mugs on their side, and only a pose the scene confirmed places
+    the pinches of a rim (`planner`). Its diameter, the axis's place across the table and
     which end is the mouth are read off the points (`lying_body`, `open_end`): the network
-    made lying mugs 1-2 cm too narrow and put the mouth at the base. Of 24 single mugs that
-    a pile laid on their side (seeds 0-39, detector masks), 9 were laid flat and 9 picked,
-    against 7 picked before; the network called 10 of the others upright."""
+    made lying mugs 1-2 cm too narrow, and put one's mouth at its base. Of 24 single mugs
+    that a pile laid on their side (seeds 0-39, detector masks), 9 were laid flat and 9
+    picked, against 7 picked before; the network called 10 of the others upright."""
     lying_margin: float = 0.3
     """A bottle or can whose seen top rises above its diameter times 1 + this is not lying
     on the table (in a pile it leans on another): it keeps the network's tilt."""
@@ -252,8 +252,8 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     if off_table(estimate, points, plane, config.off_table_m):
         return estimate
     tilt = angle_deg(R[:, 1], n)
-    lies = estimate.category in LYING_CATEGORIES or (
-        estimate.category in config.lying_vessel_categories)
+    mug = estimate.category == "mug"
+    lies = estimate.category in LYING_CATEGORIES or (mug and config.lay_mugs_flat)
     if (lies and abs(90.0 - tilt) < config.lying_deg
             and low_enough_to_lie(points, plane, body_diameter(estimate.category, size),
                                   config.lying_margin)):
@@ -262,7 +262,7 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         # The body's axis, one radius above the table (a mug's box reaches out to its handle).
         offset = R @ body_axis_offset(estimate.category, size)
         axis, diameter = t + offset, body_diameter(estimate.category, size)
-        if estimate.category in config.lying_vessel_categories:
+        if mug:
             axis, diameter = lying_body(points, plane, R[:, 1], axis, diameter, size[1])
             size[0] += diameter - size[2]  # the handle keeps its reach
             size[2] = diameter

@@ -87,7 +87,7 @@ def test_a_lying_can_is_laid_flat_one_radius_above_the_table():
     assert rotation_error_deg(out.R, R, symmetric=True) < 0.5
     assert TABLE.height(out.t) == pytest.approx(0.035, abs=1e-6)
     # A lying mug is laid flat too, unless the config leaves it out.
-    mug_config = replace(CONFIG, lying_vessel_categories=())
+    mug_config = replace(CONFIG, lay_mugs_flat=False)
     mug = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), np.zeros((0, 3)), TABLE,
                           mug_config)
     assert mug.refinement == "" and mug.R is R_net
