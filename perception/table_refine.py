@@ -261,15 +261,16 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         R = turn_onto(R[:, 1], y / np.linalg.norm(y)) @ R
         # The body's axis, one radius above the table (a mug's box reaches out to its handle).
         offset = R @ body_axis_offset(estimate.category, size)
-        axis, diameter = t + offset, body_diameter(estimate.category, size)
+        on_axis, diameter = t + offset, body_diameter(estimate.category, size)
         if mug:
-            axis, diameter = lying_body(points, plane, R[:, 1], axis, diameter, size[1])
+            on_axis, diameter = lying_body(points, plane, R[:, 1], on_axis, diameter,
+                                           size[1])
             size[0] += diameter - size[2]  # the handle keeps its reach
             size[2] = diameter
             offset = R @ body_axis_offset(estimate.category, size)
-            if open_end(points, R[:, 1], axis, diameter / 2) == -1.0:
+            if open_end(points, R[:, 1], on_axis, diameter / 2) == -1.0:
                 R = R @ TURN_OVER  # its mouth at the other end, the handle kept
-        t = axis - offset + (diameter / 2 - plane.height(axis)) * n
+        t = on_axis - offset + (diameter / 2 - plane.height(on_axis)) * n
         return replace(estimate, R=R, t=t, size=size, refinement="lying")
     vessel = estimate.category in config.open_categories
     estimated_upside_down = vessel and 180.0 - tilt <= config.upright_deg
