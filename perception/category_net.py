@@ -35,12 +35,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
 from torch import nn
 from torch.nn import functional as F
 
-from perception.checkpoint import BadCheckpoint
+from perception.checkpoint import BadCheckpoint, checkpoint_config, checkpoint_weights
 from perception.detector_net import Residual, conv3x3
 from scenes.files import atomic_write, atomic_write_text
 from scenes.instance import CATEGORIES
@@ -201,25 +200,18 @@ def load_category_checkpoint(folder: str | Path) -> tuple[CategoryNet, float]:
     detector's votes beside it (`combine_categories`, chosen on the val frames by its
     training); `BadCheckpoint` when its files are missing, cut off or of another network."""
     folder = Path(folder)
-    for name in (CATEGORY_WEIGHTS, CATEGORY_CONFIG):
-        if not (folder / name).is_file():
-            raise BadCheckpoint(f"category classifier checkpoint {folder} has no {name}; train"
-                                " one with `inkl-grasp train-category` or remove the other file")
-    try:
-        meta = json.loads((folder / CATEGORY_CONFIG).read_text())
-    except json.JSONDecodeError as err:
-        raise BadCheckpoint(f"{folder / CATEGORY_CONFIG} is not valid JSON ({err})") from err
+    meta = checkpoint_config(folder, (CATEGORY_WEIGHTS, CATEGORY_CONFIG),
+                             "category classifier checkpoint {folder} has no {name}; train"
+                             " one with `inkl-grasp train-category` or remove the other file")
     if (not isinstance(meta, dict) or meta.get("format") != CATEGORY_FORMAT
             or meta.get("crop_px") != CROP_PX or meta.get("categories") != list(CATEGORIES)
             or not isinstance(meta.get("vote_weight"), int | float)):
         raise BadCheckpoint(f"{folder / CATEGORY_CONFIG} is not a category classifier of this"
                             f" version ({CATEGORY_FORMAT}, {CROP_PX} px crops)")
     net = CategoryNet()
+    state = checkpoint_weights(folder / CATEGORY_WEIGHTS)
     try:
-        net.load_state_dict(load_file(str(folder / CATEGORY_WEIGHTS)))
-    except (SafetensorError, OSError) as err:
-        raise BadCheckpoint(f"{folder / CATEGORY_WEIGHTS} is corrupted or cut off ({err})"
-                            ) from err
+        net.load_state_dict(state)
     except RuntimeError as err:
         raise BadCheckpoint(f"weights in {folder / CATEGORY_WEIGHTS} do not fit the classifier"
                             f" ({str(err).splitlines()[0]})") from err

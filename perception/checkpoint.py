@@ -64,24 +64,38 @@ def save_checkpoint(folder: str | Path, model: INKLPose, conventions: dict[str, 
     return folder
 
 
+def checkpoint_config(folder: Path, files: tuple[str, str], missing: str) -> Any:
+    """The parsed config JSON (``files[1]``) of a checkpoint ``folder`` that must also hold
+    ``files[0]``; `BadCheckpoint` where a file is missing (``missing``, formatted with
+    ``folder`` and ``name``, says what to do) or the JSON does not parse. Shared by the
+    estimator's, the detector's and the crop classifier's loaders."""
+    for name in files:
+        if not (folder / name).is_file():
+            raise BadCheckpoint(missing.format(folder=folder, name=name))
+    try:
+        return json.loads((folder / files[1]).read_text())
+    except json.JSONDecodeError as err:
+        raise BadCheckpoint(f"{folder / files[1]} is not valid JSON ({err})") from err
+
+
+def checkpoint_weights(path: Path) -> dict:
+    """The tensors of a safetensors file; `BadCheckpoint` where it is corrupted or cut off."""
+    try:
+        return load_file(str(path))
+    except (SafetensorError, OSError) as err:
+        raise BadCheckpoint(f"{path} is corrupted or cut off ({err})") from err
+
+
 def load_checkpoint(folder: str | Path) -> tuple[INKLPose, dict]:
     """The model (eval mode) and the config JSON of a checkpoint folder."""
     folder = Path(folder)
-    for name in (WEIGHTS, CONFIG):
-        if not (folder / name).is_file():
-            raise BadCheckpoint(f"checkpoint {folder} has no {name}; train one with"
-                                " `inkl-grasp train` or pass the folder that holds it")
-    try:
-        meta = json.loads((folder / CONFIG).read_text())
-    except json.JSONDecodeError as err:
-        raise BadCheckpoint(f"{folder / CONFIG} is not valid JSON ({err})") from err
+    meta = checkpoint_config(folder, (WEIGHTS, CONFIG), "checkpoint {folder} has no {name};"
+                             " train one with `inkl-grasp train` or pass the folder that"
+                             " holds it")
     if meta.get("format") != CHECKPOINT_FORMAT or "model" not in meta:
         raise BadCheckpoint(f"{folder / CONFIG} is not an inkl-grasp checkpoint config")
     model = INKLPose(config_from_dict(meta["model"]))
-    try:
-        state = load_file(str(folder / WEIGHTS))
-    except (SafetensorError, OSError) as err:
-        raise BadCheckpoint(f"{folder / WEIGHTS} is corrupted or cut off ({err})") from err
+    state = checkpoint_weights(folder / WEIGHTS)
     expected = model.state_dict()
     missing = sorted(set(expected) - set(state))
     unexpected = sorted(set(state) - set(expected))

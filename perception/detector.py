@@ -41,8 +41,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
 from torch.nn import functional as F
 
 from perception.category_net import (
@@ -53,7 +52,7 @@ from perception.category_net import (
     load_category_checkpoint,
     object_crops,
 )
-from perception.checkpoint import BadCheckpoint
+from perception.checkpoint import BadCheckpoint, checkpoint_config, checkpoint_weights
 from perception.detector_net import N_CLASSES, DetectorNet, downsample, network_input
 from perception.frames import BadFrame
 from perception.types import Detection
@@ -363,22 +362,15 @@ def save_detector_checkpoint(folder: str | Path, net: DetectorNet, width: float,
 def load_detector_checkpoint(folder: str | Path) -> tuple[DetectorNet, dict]:
     """The network (eval mode) and the config JSON of a detector checkpoint folder."""
     folder = Path(folder)
-    for name in (WEIGHTS, CONFIG):
-        if not (folder / name).is_file():
-            raise BadCheckpoint(f"detector checkpoint {folder} has no {name}; train one with"
-                                " `inkl-grasp train-detector` or pass the folder that holds it")
-    try:
-        meta = json.loads((folder / CONFIG).read_text())
-    except json.JSONDecodeError as err:
-        raise BadCheckpoint(f"{folder / CONFIG} is not valid JSON ({err})") from err
+    meta = checkpoint_config(folder, (WEIGHTS, CONFIG), "detector checkpoint {folder} has no"
+                             " {name}; train one with `inkl-grasp train-detector` or pass the"
+                             " folder that holds it")
     if not isinstance(meta, dict) or meta.get("format") != DETECTOR_FORMAT:
         raise BadCheckpoint(f"{folder / CONFIG} is not an inkl-grasp detector checkpoint")
     net = DetectorNet(float(meta.get("width", 1.0)))
+    state = checkpoint_weights(folder / WEIGHTS)
     try:
-        state = load_file(str(folder / WEIGHTS))
         net.load_state_dict(state)
-    except (SafetensorError, OSError) as err:
-        raise BadCheckpoint(f"{folder / WEIGHTS} is corrupted or cut off ({err})") from err
     except RuntimeError as err:  # missing, unexpected or mis-shaped tensors
         raise BadCheckpoint(f"weights in {folder} do not match its config.json"
                             f" ({str(err).splitlines()[0]})") from err
