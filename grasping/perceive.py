@@ -19,7 +19,7 @@ import numpy as np
 
 from grasping.belief import ObjectBelief
 from grasping.detections import assign_detections, unclaimed_points
-from perception.detector import trim_masks
+from perception.pose_masks import trim_masks
 from perception.types import Detection
 from sim.render import Frame
 from sim.world import World
@@ -143,7 +143,7 @@ def perceive_frame(frame: Frame, world: World, estimator, detector=None,
                                                       if r.reason == "duplicate"]
         off_table, for_pose = trim_masks(list(shown.values()), frame.depth, frame.K)
         dets = dict(zip(shown, for_pose, strict=True))
-        # Neighbours are kept clear of by their whole outline, not the eroded one.
+        # Neighbours are kept clear of by their whole outline, not the trimmed one.
         seen = {i: d.mask for i, d in zip(shown, off_table, strict=True)}
         summary = {"masks": "detector", "detections": len(found),
                    "rejected": [r.to_json() for r in rejected]}

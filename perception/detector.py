@@ -14,13 +14,9 @@ centre's height times the mean probability of that class over its mask.
 Class maps and offsets are sampled at full resolution before grouping, so
 masks come out at the camera's resolution.
 
-Masks for pose estimation (`masks_for_pose`): INKL-Pose reads every depth
-pixel of a mask as the object's, and a mask that spills 2 px past the
-object's outline adds table and background points that wreck the pose
-(measured on 60 test frames, renderer masks dilated by 2 px: 10 deg 5 cm
-from 90.7 to 26.8 %). Before estimation a detection loses the pixels on or
-below the frame's table plane and is eroded by up to ``erode_px`` (keeping
-at least half of it); the raw masks are what mask AP scores.
+Masks for pose estimation (`perception.pose_masks`): before estimation a
+detection loses the table's pixels and the pixels of a neighbour's surface;
+the raw masks are what mask AP scores.
 
 A checkpoint folder that also holds a crop classifier (`perception.category_net`,
 ``category.safetensors`` + ``category.json``) names each instance's category a second
@@ -281,68 +277,6 @@ def grouped_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
     masks = np.stack([labels == k for k in kept])
     mean_votes = (votes[kept] / counts[kept, None]).numpy().astype(np.float64)
     return masks, mean_votes, heights[kept].numpy().astype(np.float64)
-
-
-@dataclass(frozen=True)
-class PoseMaskConfig:
-    """How detector masks are trimmed before pose estimation (`masks_for_pose`)."""
-
-    erode_px: int = 4
-    """Erode each mask by up to this many pixels (chosen on val frames: 2, 3, 4 px read
-    10 deg 5 cm 80.2, 81.5, 83.7 %)..."""
-    min_kept: float = 0.5
-    """... but never below this share of its pixels (small objects keep more)."""
-    table_clearance_m: float = 0.005
-    """Pixels less than this high above the table plane are the table's, not the object's."""
-
-
-def masks_for_pose(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
-                   config: PoseMaskConfig = PoseMaskConfig()) -> list[Detection]:
-    """The detections with masks trimmed for pose estimation, one for one (the second half
-    of `trim_masks`)."""
-    return trim_masks(detections, depth, K, config)[1]
-
-
-def trim_masks(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
-               config: PoseMaskConfig = PoseMaskConfig()
-               ) -> tuple[list[Detection], list[Detection]]:
-    """Each detection without the table's pixels, and that eroded for pose estimation.
-
-    The first list is an object's outline as seen (what the grasp planner keeps clear of:
-    eroding it would make neighbours look thinner than they are); the second is what
-    INKL-Pose reads. Both are one for one with ``detections``.
-
-    Args:
-        detections: from `InstanceDetector.detect`; depth (H, W) metres; K (3, 3).
-    """
-    from scipy import ndimage
-
-    from perception.preprocess import pixels_to_points
-    from perception.table import NoTablePlane, frame_table_plane
-
-    try:
-        plane = frame_table_plane(depth, K, [d.mask for d in detections],
-                                  np.random.default_rng(0))
-    except NoTablePlane:
-        plane = None
-    off_table, for_pose = [], []
-    for det in detections:
-        mask = det.mask.copy()
-        if plane is not None:
-            v, u = np.nonzero(mask & (depth > 0) & np.isfinite(depth))
-            low = plane.height(pixels_to_points(u, v, depth[v, u], K)) < config.table_clearance_m
-            mask[v[low], u[low]] = False
-        off_table.append(Detection(mask.copy(), det.category, det.score))
-        floor = config.min_kept * mask.sum()
-        for _ in range(config.erode_px):
-            # The image's edge is no outline (nothing spills over it): erode from inside only,
-            # so a mask cut by the edge still reaches it (`perception.table_refine` reads that).
-            eroded = ndimage.binary_erosion(mask, border_value=1)
-            if eroded.sum() < floor:
-                break
-            mask = eroded
-        for_pose.append(Detection(mask, det.category, det.score))
-    return off_table, for_pose
 
 
 def save_detector_checkpoint(folder: str | Path, net: DetectorNet, width: float,

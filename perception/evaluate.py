@@ -186,8 +186,8 @@ def _score_detections(detector, estimator, view, objects, truths, split_network:
                       results: dict) -> None:
     """The detector's detections of one view, estimated and scored both ways (mAP records,
     and accuracy over the objects by mask matching)."""
-    from perception.detector import masks_for_pose
     from perception.nocs_map import FrameRecord
+    from perception.pose_masks import masks_for_pose
 
     start = time.perf_counter()
     found = detector.detect(view.rgb, view.depth)

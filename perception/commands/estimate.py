@@ -58,7 +58,7 @@ class Estimate:
             objects = frame.objects
             detections = frame.detections()
         else:
-            from perception.detector import masks_for_pose
+            from perception.pose_masks import masks_for_pose
 
             objects, detections = _detected_objects(frame, self.detector)
             if not detections:

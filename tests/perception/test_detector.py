@@ -8,15 +8,12 @@ from perception.detector import (
     InstanceDetector,
     group_instances,
     load_detector_checkpoint,
-    masks_for_pose,
     mirror_average,
     save_detector_checkpoint,
-    trim_masks,
 )
 from perception.detector_net import DetectorNet, downsample, network_input
 from perception.detector_targets import frame_targets
 from perception.frames import BadFrame
-from perception.types import Detection
 
 
 def _scene(h=120, w=160):
@@ -122,37 +119,6 @@ def test_detect_names_frames_it_cannot_take():
 def test_the_shipped_detector_loads():
     detector = InstanceDetector.from_checkpoint(None)
     assert detector.checkpoint.name == "detector"
-
-
-def test_trimming_drops_the_table_for_both_masks_and_erodes_only_the_pose_one():
-    # A camera looking straight down on a table 0.6 m away; a block stands 10 cm tall on it.
-    h, w = 120, 160
-    K = np.array([[200.0, 0, 80], [0, 200.0, 60], [0, 0, 1]])
-    depth = np.full((h, w), 0.6, np.float32)
-    block = np.zeros((h, w), bool)
-    block[40:80, 60:100] = True
-    depth[block] = 0.5
-    spilled = np.zeros_like(block)
-    spilled[37:83, 57:103] = True  # a detection 3 px past the block, onto the table
-    off_table, for_pose = trim_masks([Detection(spilled, "can", 0.9)], depth, K)
-    assert (off_table[0].mask == block).all()
-    assert not (for_pose[0].mask & ~block).any()
-    assert block.sum() * 0.5 <= for_pose[0].mask.sum() < block.sum()
-    assert (for_pose[0].category, for_pose[0].score) == ("can", 0.9)
-    assert (masks_for_pose([Detection(spilled, "can", 0.9)], depth, K)[0].mask
-            == for_pose[0].mask).all()
-
-
-def test_trimming_does_not_erode_a_mask_away_from_the_image_edge():
-    h, w = 120, 160
-    K = np.array([[200.0, 0, 80], [0, 200.0, 60], [0, 0, 1]])
-    depth = np.full((h, w), 0.6, np.float32)
-    block = np.zeros((h, w), bool)
-    block[40:80, 130:] = True  # cut by the right edge of the image
-    depth[block] = 0.5
-    (for_pose,) = masks_for_pose([Detection(block, "laptop", 0.9)], depth, K)
-    assert for_pose.mask[50:70, -1].all()  # kept at the edge of the image ...
-    assert not for_pose.mask[:, 130:132].any()  # ... eroded at the object's own edge
 
 
 def test_mirror_average_of_a_frame_and_its_exact_mirror_gives_the_frame_back():
