@@ -23,12 +23,15 @@ cut into its smooth parts at depth edges (a pixel with no return, or a
   whose core holds more of that region, where this mask's core holds less
   than ``own_share`` of its own there (a thick piece of a neighbour reaches
   into the core, but it lies on the neighbour's surface, with the
-  neighbour's core).
+  neighbour's core), and
+- it lies within ``max_gap_m`` (in 3D) of the part that holds most of the
+  core (a piece of something far away, the grouping's worst error, with no
+  detection of its own to claim it).
 
 Thin parts of the object itself stay where they join it smoothly (a mug's
 handle, a laptop's lid edge), which eroding the whole mask took away: the
 erosion by 4 px shipped before read 83.1 % on those 400 val frames and cost
-mugs 16 points against the renderer's masks; trimmed so, they read 86.0 %
+mugs 16 points against the renderer's masks; trimmed so, they read 87.3 %
 (the steps tried are in perception/README.md, "Masks for pose, trimmed by
 depth").
 
@@ -59,6 +62,10 @@ class PoseMaskConfig:
     own_share: float = 0.25
     """A smooth region holding less than this share of a mask's core, and more of another
     detection's core, is the other's."""
+    max_gap_m: float = 0.08
+    """A part farther than this (m) from the part holding most of the core is not the
+    object's (chosen on val frames: 5 and 8 cm read 86.4 and 87.3 on 400 of them, 12 cm as
+    8 cm did on their first 200; 5 cm cut laptops' lids off)."""
     min_kept: float = 0.5
     """Where less than this share of a mask would be kept, its core is used instead."""
 
@@ -91,7 +98,7 @@ def trim_masks(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
             low = plane.height(pixels_to_points(u, v, depth[v, u], K)) < config.table_clearance_m
             mask[v[low], u[low]] = False
         off_table.append(Detection(mask, det.category, det.score))
-    own = own_surface([d.mask for d in off_table], depth, config)
+    own = own_surface([d.mask for d in off_table], depth, K, config)
     for_pose = [Detection(m, d.category, d.score) for m, d in zip(own, off_table, strict=True)]
     return off_table, for_pose
 
@@ -103,13 +110,13 @@ def masks_for_pose(detections: list[Detection], depth: np.ndarray, K: np.ndarray
     return trim_masks(detections, depth, K, config)[1]
 
 
-def own_surface(masks: list[np.ndarray], depth: np.ndarray,
+def own_surface(masks: list[np.ndarray], depth: np.ndarray, K: np.ndarray,
                 config: PoseMaskConfig = PoseMaskConfig()) -> list[np.ndarray]:
     """Each mask's smooth parts that are its object's own (module docstring), one for one.
 
     Args:
         masks: (H, W) bool each, the same frame's detections (the table already cut away).
-        depth: (H, W) metres, 0 = no return.
+        depth: (H, W) metres, 0 = no return; K (3, 3).
     """
     if not masks:
         return []
@@ -125,11 +132,40 @@ def own_surface(masks: list[np.ndarray], depth: np.ndarray,
         mine = core_in_region[i]
         others = np.delete(core_in_region, i, axis=0).max(0, initial=0)
         theirs = (others > mine) & (mine < config.own_share * max(1, mine.sum()))
-        parts, _ = ndimage.label(mask & ~edges)
-        joined = np.unique(parts[cores[i] & ~edges])
-        keep = np.isin(parts, joined[joined > 0]) & ~theirs[regions]
+        parts, n_parts = ndimage.label(mask & ~edges)
+        core_in_part = np.bincount(parts[cores[i] & ~edges], minlength=n_parts + 1)
+        core_in_part[0] = 0
+        kept = near_parts(parts, np.nonzero(core_in_part)[0], int(core_in_part.argmax()),
+                          depth, K, config.max_gap_m)
+        keep = kept[parts] & ~theirs[regions]
         out.append(keep if keep.sum() >= config.min_kept * mask.sum() else cores[i])
     return out
+
+
+def near_parts(parts: np.ndarray, candidates: np.ndarray, main: int, depth: np.ndarray,
+               K: np.ndarray, max_gap_m: float, max_points: int = 3000) -> np.ndarray:
+    """(n_parts + 1,) bool over the labels of ``parts`` (H, W) int: the ``candidates`` whose
+    nearest point lies within ``max_gap_m`` of part ``main``'s points (each part's points
+    thinned to ``max_points``); label 0 (no part) is never kept."""
+    from scipy.spatial import cKDTree
+
+    from perception.preprocess import pixels_to_points
+
+    near = np.zeros(int(parts.max()) + 1, bool)
+    if main <= 0:
+        return near
+
+    def points(label: int) -> np.ndarray:
+        v, u = np.nonzero(parts == label)
+        step = max(1, len(v) // max_points)
+        v, u = v[::step], u[::step]
+        return pixels_to_points(u, v, depth[v, u], K)
+
+    tree = cKDTree(points(main))
+    for label in candidates:
+        near[label] = label == main or tree.query(points(label), k=1)[0].min() <= max_gap_m
+    near[0] = False
+    return near
 
 
 def depth_edges(depth: np.ndarray, jump_m: float) -> np.ndarray:

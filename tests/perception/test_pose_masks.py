@@ -45,7 +45,7 @@ def test_a_strip_of_a_neighbour_behind_the_outline_is_given_back():
     front, behind = _box(40, 80, 40, 80), _box(40, 80, 80, 120)
     depth[front], depth[behind] = 0.45, 0.5
     grabbed = front | _box(40, 80, 80, 83)  # 3 px of the neighbour
-    mine, theirs = own_surface([grabbed, behind & ~grabbed], depth)
+    mine, theirs = own_surface([grabbed, behind & ~grabbed], depth, K)
     assert not (mine & behind).any()
     assert mine[45:75, 45:75].all()
     assert theirs[45:75, 85:115].all()
@@ -56,10 +56,10 @@ def test_a_thick_piece_of_a_neighbour_is_the_neighbours_by_its_core():
     front, behind = _box(40, 80, 40, 80), _box(40, 80, 80, 120)
     depth[front], depth[behind] = 0.45, 0.5
     grabbed = front | _box(40, 80, 80, 90)  # 10 px deep: past the core's 4 px
-    mine, _ = own_surface([grabbed, behind & ~grabbed], depth)
+    mine, _ = own_surface([grabbed, behind & ~grabbed], depth, K)
     assert not (mine & behind).any()
     # Alone in the frame, nothing says whose the piece is: it stays.
-    (alone,) = own_surface([grabbed], depth)
+    (alone,) = own_surface([grabbed], depth, K)
     assert alone[45:75, 85:89].all()
 
 
@@ -68,7 +68,7 @@ def test_a_thin_part_joined_smoothly_stays_where_an_erosion_would_take_it():
     body = _box(40, 80, 40, 80)
     handle = _box(55, 58, 80, 95)  # 3 px wide, at the body's depth
     depth[body | handle] = 0.5
-    (mask,) = own_surface([body | handle], depth)
+    (mask,) = own_surface([body | handle], depth, K)
     assert mask[56, 80:94].all()
     assert not eroded_core(body | handle, 4, 0.5)[56, 82:95].any()
 
@@ -77,7 +77,7 @@ def test_touching_neighbours_at_one_depth_keep_their_own_pixels():
     depth = _table()
     a, b = _box(40, 80, 40, 80), _box(40, 80, 80, 120)
     depth[a | b] = 0.5  # no depth step between them
-    mine, theirs = own_surface([a, b], depth)
+    mine, theirs = own_surface([a, b], depth, K)
     # Each loses only its outer rim on the step to the table.
     assert (mine == _box(41, 79, 41, 80)).all() and (theirs == _box(41, 79, 80, 119)).all()
 
@@ -97,7 +97,7 @@ def test_a_mask_that_would_lose_most_of_itself_falls_back_to_its_core():
     block = _box(40, 80, 40, 80)
     depth[block] = 0.5
     depth[40:80:2, 40:80] = 0.0  # every other row without a return: all edges
-    (mask,) = own_surface([block], depth)
+    (mask,) = own_surface([block], depth, K)
     assert (mask == eroded_core(block, 4, 0.5)).all()
 
 
@@ -116,5 +116,15 @@ def test_depth_edges_mark_steps_and_missing_returns_only():
 
 
 def test_no_detections_give_no_masks():
-    assert own_surface([], _table()) == []
+    assert own_surface([], _table(), K) == []
     assert trim_masks([], _table(), K) == ([], [])
+
+
+@pytest.mark.parametrize("piece_depth, kept", [(0.35, False), (0.42, True)])
+def test_a_part_far_from_the_main_one_is_not_the_objects(piece_depth, kept):
+    depth = _table()
+    body, piece = _box(40, 80, 40, 80), _box(40, 80, 80, 100)
+    depth[body], depth[piece] = 0.45, piece_depth  # a step of 10 cm, or of 3 cm
+    (mask,) = own_surface([body | piece], depth, K)
+    assert mask[45:75, 45:75].all()
+    assert mask[45:75, 85:95].all() == kept and mask[45:75, 85:95].any() == kept
