@@ -149,17 +149,15 @@ def near_parts(parts: np.ndarray, candidates: np.ndarray, main: int, depth: np.n
     thinned to ``max_points``); label 0 (no part) is never kept."""
     from scipy.spatial import cKDTree
 
-    from perception.preprocess import pixels_to_points
+    from perception.preprocess import masked_points
 
     near = np.zeros(int(parts.max()) + 1, bool)
     if main <= 0:
         return near
 
     def points(label: int) -> np.ndarray:
-        v, u = np.nonzero(parts == label)
-        step = max(1, len(v) // max_points)
-        v, u = v[::step], u[::step]
-        return pixels_to_points(u, v, depth[v, u], K)
+        found = masked_points(depth, K, parts == label)
+        return found[::max(1, len(found) // max_points)]
 
     tree = cKDTree(points(main))
     for label in candidates:
