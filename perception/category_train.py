@@ -9,9 +9,11 @@ around its rendered mask, with the box's padding and centre drawn at random
 so that the classifier does not learn one framing. At each step the masks of
 a share of the batch grow or shrink by a pixel (a detector's masks are not
 the renderer's) and crops are mirrored; ``detector_crops`` adds a crop of each of
-the detector's own detections that matches an object. Cross-entropy with label smoothing,
-AdamW with a one-cycle rate, fp32 (as the detector's training: bf16
-convolutions miss oneDNN's fast path on this CPU).
+the detector's own detections that matches an object. A run may start from
+another classifier's weights (``init``: fine-tuning on new frames, a schedule of
+its own). Cross-entropy with label smoothing, AdamW with a one-cycle rate, fp32
+(as the detector's training: bf16 convolutions miss oneDNN's fast path on this
+CPU).
 
 Validation runs the detector on the val frames, matches its detections to
 the objects (mask IoU >= 0.5, as the detector benchmark does) and reports the
@@ -36,6 +38,7 @@ from perception.category_net import (
     category_probabilities,
     combine_categories,
     crop_boxes,
+    load_category_checkpoint,
     object_crops,
     save_category_checkpoint,
 )
@@ -45,7 +48,7 @@ from perception.detector_net import DetectorNet, network_input
 from perception.mask_ap import match_masks
 from perception.types import Detection
 from scenes.errors import UserError
-from scenes.files import atomic_write
+from scenes.files import append_csv_row, atomic_write
 from scenes.instance import CATEGORIES
 
 
@@ -68,8 +71,8 @@ class CategoryTrainConfig:
     detections of fewer than 32 full-resolution pixels, 8 here)."""
     detector_crops: bool = False
     """Also train on a crop of each of the detector's detections on the training frames that
-    matches an object: the masks it will see at run time. Off in the shipped run; its crops
-    of 16,000 frames took 22 min to gather, and a run with them is yet to be measured."""
+    matches an object: the masks it will see at run time (on in the classifier shipped since
+    session 28: pile category 94.4 -> 97.2 %; its crops of 16,000 frames took 22 min)."""
     mask_jitter: float = 0.3
     """Share of crops whose mask grows (half of them) or shrinks by one pixel at a step."""
     threads: int = 2
@@ -205,11 +208,13 @@ def validate_categories(net: CategoryNet, val: ValDetections) -> dict[str, float
 
 
 def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val: str | Path,
-                   detector: str | Path, out: str | Path, progress: bool = True) -> Path:
+                   detector: str | Path, out: str | Path, progress: bool = True,
+                   init: str | Path | None = None) -> Path:
     """Trains a `CategoryNet` on the crops of ``data``'s objects; validates on the detector's
     matched detections in ``val`` after every epoch (``RUN/val.csv``); writes
     ``RUN/last/`` (the checkpoint) and ``RUN/train_state.pt`` after every epoch, from which
-    an interrupted run resumes. Returns ``RUN/last``."""
+    an interrupted run resumes. ``init``: a classifier checkpoint folder whose weights a new
+    run starts from (a resumed run keeps its own). Returns ``RUN/last``."""
     torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     out = Path(out)
@@ -222,7 +227,8 @@ def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val:
                                             detector if config.detector_crops else None,
                                             progress)
     val_set = val_detections(detector, load_detector_frames(val), frames=192)
-    net = CategoryNet()
+    net = CategoryNet() if init is None or state is not None else load_category_checkpoint(
+        init)[0].train()
     steps_per_epoch = -(-len(labels) // config.batch_size)
     opt = torch.optim.AdamW(net.parameters(), config.lr, weight_decay=config.weight_decay)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, config.lr,
@@ -235,7 +241,8 @@ def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val:
         first_epoch = int(state["epoch"])
     generator = torch.Generator().manual_seed(config.seed)
     record = {"config": asdict(config), "data": [str(d) for d in data], "val": str(val),
-              "detector": str(detector), "crops": int(len(labels))}
+              "detector": str(detector), "crops": int(len(labels)),
+              "init": str(init) if init is not None else None}
     start = time.perf_counter()
     for epoch in range(first_epoch, config.epochs):
         order = torch.randperm(len(labels), generator=torch.Generator().manual_seed(
@@ -255,9 +262,9 @@ def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val:
             sched.step()
             losses.append(loss.item())
         scores = validate_categories(net, val_set)
-        _append_csv(out / "val.csv", {"epoch": epoch + 1, "hours": (time.perf_counter() -
-                                                                    start) / 3600,
-                                      "loss": float(np.mean(losses)), **scores})
+        append_csv_row(out / "val.csv", {
+            "epoch": epoch + 1, "hours": f"{(time.perf_counter() - start) / 3600:.4f}",
+            "loss": f"{np.mean(losses):.4f}", **{k: f"{v:.4f}" for k, v in scores.items()}})
         # The votes' weight that names the most val detections right (the first of a tie).
         weight = max(VOTE_WEIGHTS, key=lambda w: scores[f"w{w:g}"])
         save_category_checkpoint(out / "last", net, weight,
@@ -266,12 +273,3 @@ def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val:
             {"net": net.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(),
              "epoch": e + 1}, tmp))
     return out / "last"
-
-
-def _append_csv(path: Path, row: dict) -> None:
-    new = not path.exists()
-    with path.open("a") as f:
-        if new:
-            f.write(",".join(row) + "\n")
-        f.write(",".join(f"{v:.4f}" if isinstance(v, float) else str(v)
-                         for v in row.values()) + "\n")

@@ -39,7 +39,7 @@ from perception.detector_targets import augment_batch, frame_targets
 from perception.devices import autocast
 from perception.mask_ap import MaskAPAccumulator
 from scenes.errors import UserError
-from scenes.files import atomic_write
+from scenes.files import append_csv_row, atomic_write
 from scenes.instance import CATEGORIES
 
 
@@ -210,8 +210,6 @@ def train_detector(config: DetectorTrainConfig, data: str | Path | Sequence[str 
     started_from = state.get("init") if state is not None else (
         str(init) if init is not None else None)
     log_path, val_path = out / "log.csv", out / "val.csv"
-    if not log_path.exists():
-        log_path.write_text("step,hours,lr,semantic,center,offset,total\n")
 
     def save(reason: str) -> None:
         info = {"command": command, "step": step, "hours": elapsed / 3600,
@@ -255,10 +253,10 @@ def train_detector(config: DetectorTrainConfig, data: str | Path | Sequence[str 
             if step % 25 == 0:
                 means = {k: running[k] / running["n"] for k in terms}
                 running.clear()
-                with log_path.open("a") as f:
-                    f.write(f"{step},{elapsed / 3600:.4f},{scheduler.get_last_lr()[0]:.3g},"
-                            + ",".join(f"{means[k]:.5g}" for k in
-                                       ("semantic", "center", "offset", "total")) + "\n")
+                append_csv_row(log_path, {
+                    "step": step, "hours": f"{elapsed / 3600:.4f}",
+                    "lr": f"{scheduler.get_last_lr()[0]:.3g}",
+                    **{k: f"{means[k]:.5g}" for k in ("semantic", "center", "offset", "total")}})
                 bar.set_postfix({k: f"{v:.3g}" for k, v in means.items()})
             if val_arrays is not None and (step % config.val_every == 0
                                            or step == config.steps):
@@ -283,8 +281,6 @@ def _raise_interrupt(signum, frame) -> None:
 
 
 def _log_validation(path: Path, step: int, elapsed: float, summary: dict) -> None:
-    if not path.exists():
-        path.write_text("step,hours,ap50,ap75,category_accuracy\n")
-    with path.open("a") as f:
-        f.write(f"{step},{elapsed / 3600:.4f},{summary['ap50']:.2f},{summary['ap75']:.2f},"
-                f"{summary['category_accuracy']:.2f}\n")
+    append_csv_row(path, {"step": step, "hours": f"{elapsed / 3600:.4f}",
+                          **{k: f"{summary[k]:.2f}"
+                             for k in ("ap50", "ap75", "category_accuracy")}})

@@ -42,7 +42,7 @@ from perception.samples import (
     make_batch,
     training_target_rotation,
 )
-from scenes.files import atomic_write
+from scenes.files import append_csv_row, atomic_write
 from scenes.instance import CATEGORIES
 
 
@@ -192,8 +192,6 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
     log_path, val_path = out / "log.csv", out / "val.csv"
     names = ["surf", "sep"] if loss_config.keypoint_losses == "inkl" else ["ocd", "div"]
     names += ["sim", "map", "pose", "total"]
-    if group.is_main and not log_path.exists():
-        log_path.write_text(",".join(["step", "samples", "hours", "lr", *names]) + "\n")
     budget_s = config.hours * 3600.0
     last_ckpt = last_refresh = time.perf_counter()
     session_start, session_elapsed0 = time.perf_counter(), elapsed
@@ -253,10 +251,10 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
             if step % config.log_every == 0 and group.is_main:
                 means = {k: running[k] / running["n"] for k in names}
                 running.clear()
-                with log_path.open("a") as f:
-                    f.write(",".join([str(step), str(samples), f"{elapsed / 3600:.4f}",
-                                      f"{scheduler.get_last_lr()[0]:.3g}"]
-                                     + [f"{means[k]:.5g}" for k in names]) + "\n")
+                append_csv_row(log_path, {
+                    "step": step, "samples": samples, "hours": f"{elapsed / 3600:.4f}",
+                    "lr": f"{scheduler.get_last_lr()[0]:.3g}",
+                    **{k: f"{means[k]:.5g}" for k in names}})
                 bar.set_postfix({k: f"{means[k]:.3g}" for k in names})
             if val_arrays is not None and step % config.val_every == 0:
                 _log_validation(val_path, step, samples, elapsed,
@@ -301,12 +299,8 @@ def _raise_interrupt(signum, frame) -> None:
 
 def _log_validation(path: Path, step: int, samples: int, elapsed: float, summary: dict) -> None:
     mean = summary["mean"]
-    keys = sorted(mean)
-    if not path.exists():
-        path.write_text(",".join(["step", "samples", "hours", *keys]) + "\n")
-    with path.open("a") as f:
-        f.write(",".join([str(step), str(samples), f"{elapsed / 3600:.4f}"]
-                         + [f"{mean[k]:.2f}" for k in keys]) + "\n")
+    append_csv_row(path, {"step": step, "samples": samples, "hours": f"{elapsed / 3600:.4f}",
+                          **{k: f"{mean[k]:.2f}" for k in sorted(mean)}})
 
 
 def plot_training(run: str | Path) -> Path | None:

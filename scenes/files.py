@@ -1,10 +1,11 @@
-"""Atomic file writes: a result is either complete on disk or absent, never half-written."""
+"""Atomic file writes: a result is either complete on disk or absent, never half-written.
+And the one way training logs grow: a CSV row appended at a time (`append_csv_row`)."""
 
 from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from scenes.errors import UserError
@@ -39,6 +40,18 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Writes ``text`` to ``path`` atomically."""
     return atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def append_csv_row(path: str | Path, row: Mapping[str, object]) -> None:
+    """Appends ``row``'s values (each as `str` gives it: format floats before) as a line
+    of the CSV file ``path``, its keys first as the header where the file is new. A log
+    appended to while training: a row cut off by a kill is the last line's loss alone."""
+    path = Path(path)
+    new = not path.exists()
+    with path.open("a") as f:
+        if new:
+            f.write(",".join(row) + "\n")
+        f.write(",".join(str(v) for v in row.values()) + "\n")
 
 
 def check_writable_dir(path: str | Path) -> Path:

@@ -36,7 +36,10 @@ class TrainCategory:
     """Seeds the crops' framing, sampling, augmentation and initialisation."""
     detector_crops: bool = False
     """Also train on the detector's detections on the training frames that match an object
-    (the masks it sees at run time; not yet measured)."""
+    (the masks it sees at run time)."""
+    init: Path | None = None
+    """Classifier checkpoint folder a new run starts from (fine-tuning, a schedule of its
+    own): a run's last/ or a detector checkpoint folder that holds one."""
 
     def run(self) -> None:
         from perception.category_train import CategoryTrainConfig, train_category
@@ -59,10 +62,15 @@ class TrainCategory:
             load_detector_shard(shards[0])
         detector = self.detector if self.detector is not None else SHIPPED_DETECTOR
         load_detector_checkpoint(detector)
+        if self.init is not None:
+            from perception.category_net import load_category_checkpoint
+
+            load_category_checkpoint(self.init)
         check_distinct_frames(self.data)
         ensure_writable_dir(self.out)
         config = CategoryTrainConfig(epochs=self.epochs, batch_size=self.batch_size,
                                      lr=self.lr, threads=self.threads, seed=self.seed,
                                      detector_crops=self.detector_crops)
-        last = train_category(config, self.data, self.val, detector, self.out)
+        last = train_category(config, self.data, self.val, detector, self.out,
+                              init=self.init)
         print(f"category classifier checkpoint: {last}")
