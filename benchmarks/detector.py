@@ -12,7 +12,10 @@ that name its category. Time: `InstanceDetector.detect` on one frame with
 2 torch threads (network and grouping), median and mean; ``--no-mirror``
 measures the network's one pass, without its mirror image's average;
 ``--no-classifier`` names categories by the pixels' votes alone where the
-checkpoint folder holds a crop classifier (`perception.category_net`).
+checkpoint folder holds a crop classifier (`perception.category_net`);
+``--vote-weight`` replaces the weight of the votes beside the classifier that the
+checkpoint holds, and ``--split val`` measures on val-split frames, where such a
+choice is made (the test split's frames are for the numbers reported).
 """
 
 from __future__ import annotations
@@ -33,15 +36,16 @@ MIN_OBJECT_PX = 32
 
 
 def measure(layout: str, max_objects: int, frames: int, detector, sensor: bool = True,
-            textures: bool = True) -> tuple[dict, list[float]]:
-    """Mask AP summary and per-frame detection times (ms) on ``frames`` test frames."""
+            textures: bool = True, split: str = "test") -> tuple[dict, list[float]]:
+    """Mask AP summary and per-frame detection times (ms) on ``frames`` frames of
+    ``split``."""
     from tqdm import tqdm
 
     from perception.data import iter_frames
     from perception.mask_ap import MaskAPAccumulator
 
     acc, times = MaskAPAccumulator(), []
-    views = iter_frames("test", range(frames), max_objects=max_objects, sensor=sensor,
+    views = iter_frames(split, range(frames), max_objects=max_objects, sensor=sensor,
                         textures=textures, layout=layout)
     for _, world, view in tqdm(views, total=frames, desc=f"detector {layout}", unit="frame"):
         start = time.perf_counter()
@@ -79,10 +83,18 @@ def main() -> None:
     parser.add_argument("--no-classifier", action="store_true",
                         help="categories by the pixels' votes alone, without the crop"
                              " classifier the checkpoint folder holds")
+    parser.add_argument("--vote-weight", type=float, default=None,
+                        help="weight of the votes beside the crop classifier (default: the"
+                             " checkpoint's)")
+    parser.add_argument("--split", choices=("val", "test"), default="test",
+                        help="frames to measure on (val: for choosing settings)")
     args = parser.parse_args()
     if args.frames < 1:
         raise SystemExit(f"benchmarks.detector: error: --frames must be at least 1, got"
                          f" {args.frames}")
+    if args.vote_weight is not None and not args.vote_weight >= 0:
+        raise SystemExit(f"benchmarks.detector: error: --vote-weight must be 0 or more, got"
+                         f" {args.vote_weight}")
     import torch
 
     from perception.detector import InstanceDetector
@@ -90,9 +102,14 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     detector = InstanceDetector.from_checkpoint(args.detector, mirror=not args.no_mirror,
                                                 classifier=not args.no_classifier)
+    if args.vote_weight is not None:
+        if detector.classifier is None:
+            raise SystemExit("benchmarks.detector: error: --vote-weight needs a crop classifier"
+                             " in the checkpoint folder (and no --no-classifier)")
+        detector.classifier = (detector.classifier[0], args.vote_weight)
     rows, stats = {}, []
     for layout, n in parse_rows(args.rows, "benchmarks.detector"):
-        summary, times = measure(layout, n, args.frames, detector)
+        summary, times = measure(layout, n, args.frames, detector, split=args.split)
         name = f"{layout} (1-{n} objects)"
         rows[name] = summary
         stats.append(f"- {name}: {summary['frames']} frames, {summary['objects']} objects,"
@@ -105,7 +122,7 @@ def main() -> None:
     passes = "one pass" if args.no_mirror else "averaged with the mirror image"
     if detector.classifier is not None:
         passes += f", the crop classifier (votes' weight {detector.classifier[1]:g})"
-    print(f"# Detector benchmark ({detector.checkpoint}, {passes}; test split, textured,"
+    print(f"# Detector benchmark ({detector.checkpoint}, {passes}; {args.split} split, textured,"
           f" sensor noise, 640x480, {args.threads} threads)\n")
     print(table(rows))
     print()
