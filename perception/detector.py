@@ -11,8 +11,10 @@ Panoptic-DeepLab: the heatmap's local maxima are the objects; every object
 pixel joins the centre its offset points nearest to; an object's category is
 the class its pixels vote for (summed probabilities) and its score the
 centre's height times the mean probability of that class over its mask.
-Class maps and offsets are sampled at full resolution before grouping, so
-masks come out at the camera's resolution.
+An object nested in another (a mug in a bowl) shares the other's centre; where
+a connected part of an instance surely votes for another category, it is split
+off (`split_nested`). Class maps and offsets are sampled at full resolution
+before grouping, so masks come out at the camera's resolution.
 
 Masks for pose estimation (`perception.pose_masks`): before estimation a
 detection loses the table's pixels and the pixels of a neighbour's surface;
@@ -76,6 +78,14 @@ class GroupingConfig:
     """Instances with fewer full-resolution pixels are dropped."""
     min_score: float = 0.0
     """Detections scoring below this are dropped (0 keeps all: AP needs the low ones)."""
+    split_share: float = 0.2
+    """An instance is split in two where one connected region of its pixels, at least this
+    share of them, votes for another category than most of the rest: objects nested in
+    one another (a mug in a bowl) share one centre. 1 never splits. Chosen on 200 pile
+    val frames (session 30, perception/README.md): 0.2 and 0.3 against 1."""
+    split_confidence: float = 0.7
+    """...and where both parts' pixels give their categories this mean probability or more
+    (an object torn between two categories is not split)."""
 
 
 class InstanceDetector:
@@ -266,6 +276,11 @@ def grouped_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
     cy = ys[fy] + offset[0, fy, fx]
     cx = xs[fx] + offset[1, fy, fx]
     nearest = ((cy[:, None] - py[None]) ** 2 + (cx[:, None] - px[None]) ** 2).argmin(1)
+    if config.split_share < 1:
+        nearest, parents = split_nested(nearest, probs[1:, fy, fx], fy, fx, size, len(py),
+                                        config.split_share, config.split_confidence)
+        heights = heights[parents]
+        py = py[parents]
     # Per instance at once: pixel counts, summed class probabilities (votes), a label image.
     counts = torch.bincount(nearest, minlength=len(py))
     votes = torch.zeros((len(py), N_CLASSES - 1)).index_add_(0, nearest, probs[1:, fy, fx].T)
@@ -277,6 +292,62 @@ def grouped_instances(outputs: dict[str, torch.Tensor], size: tuple[int, int],
     masks = np.stack([labels == k for k in kept])
     mean_votes = (votes[kept] / counts[kept, None]).numpy().astype(np.float64)
     return masks, mean_votes, heights[kept].numpy().astype(np.float64)
+
+
+def split_nested(nearest: torch.Tensor, pixel_probs: torch.Tensor, fy: torch.Tensor,
+                 fx: torch.Tensor, size: tuple[int, int], n: int, share: float,
+                 confidence: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Splits instances whose pixels hold a second object of another category.
+
+    Centre grouping gives objects nested in one another one instance: a mug
+    resting in a bowl has the bowl's centre in the image. Their pixels still vote for
+    their own categories, so the largest connected region of an instance's pixels that
+    vote for a category other than its most voted one becomes an instance of its own
+    where it holds at least ``share`` of the instance's pixels and both it and the rest
+    are sure of their categories (mean probability ``confidence`` or more). Scattered
+    pixels of another vote form no such region, and an object whose pixels are torn
+    between two categories (a can half taken for a bottle) is not sure of either.
+
+    Args:
+        nearest: (P,) instance index of each object pixel, in 0..n-1.
+        pixel_probs: (6, P) each pixel's category probabilities.
+        fy, fx: (P,) the pixels' rows and columns in an image of ``size`` (H, W).
+        n: instances before splitting.
+    Returns:
+        nearest with split-off pixels given new indices n, n+1, ..., and parents (n + S,):
+        the instance each index came from (itself for the first n).
+    """
+    from scipy import ndimage
+
+    n_classes = pixel_probs.shape[0]
+    pixel_class = pixel_probs.argmax(0)
+    # Every instance's pixels per category at once; only those whose second category
+    # holds ``share`` of them are looked at further (at most a few in a pile).
+    counts = torch.bincount(nearest * n_classes + pixel_class,
+                            minlength=n * n_classes).reshape(n, n_classes)
+    top2 = torch.topk(counts, 2, dim=1)
+    candidates = torch.nonzero(top2.values[:, 1] >= share * counts.sum(1))[:, 0].tolist()
+    parents = list(range(n))
+    nearest = nearest.clone()
+    for k in candidates:
+        member = torch.nonzero(nearest == k)[:, 0]
+        main, other = (int(c) for c in top2.indices[k])
+        pick = member[pixel_class[member] == other]
+        image = np.zeros(size, bool)
+        image[fy[pick].numpy(), fx[pick].numpy()] = True
+        labels, count = ndimage.label(image)
+        sizes = np.bincount(labels.ravel())[1:]
+        if count == 0 or sizes.max() < share * len(member):
+            continue
+        region = pick[torch.from_numpy(
+            labels[fy[pick].numpy(), fx[pick].numpy()] == 1 + int(sizes.argmax()))]
+        rest = member[~torch.isin(member, region)]
+        if (pixel_probs[other, region].mean() < confidence
+                or pixel_probs[main, rest].mean() < confidence):
+            continue
+        nearest[region] = len(parents)
+        parents.append(k)
+    return nearest, torch.tensor(parents)
 
 
 def save_detector_checkpoint(folder: str | Path, net: DetectorNet, width: float,

@@ -47,6 +47,46 @@ def test_grouping_perfect_outputs_recovers_every_instance_and_category():
         assert 0 < best.score <= 1
 
 
+def test_an_object_nested_in_another_is_split_off_its_shared_centre():
+    inst = np.zeros((120, 160), np.uint8)
+    sem = np.zeros((120, 160), np.uint8)
+    inst[20:80, 20:80], sem[20:80, 20:80] = 1, 2  # a bowl seen from above
+    inst[32:68, 32:68], sem[32:68, 32:68] = 2, 6  # a mug in it: the same centre, 36 %
+    out = _perfect_outputs(inst, sem)
+    merged = group_instances(out, inst.shape, GroupingConfig(split_share=1.0), stride=2)
+    assert len(merged) == 1 and merged[0].category == "bowl"
+    dets = group_instances(out, inst.shape, GroupingConfig(split_share=0.25), stride=2)
+    assert sorted(d.category for d in dets) == ["bowl", "mug"]
+    for d in dets:
+        truth = inst == (1 if d.category == "bowl" else 2)
+        assert (d.mask & truth).sum() / (d.mask | truth).sum() > 0.85
+    # A share above the mug's leaves the two as one.
+    assert len(group_instances(out, inst.shape, GroupingConfig(split_share=0.4), stride=2)) == 1
+
+
+def test_scattered_pixels_of_another_category_split_nothing():
+    from perception.detector import split_nested
+
+    ys, xs = np.mgrid[0:40, 0:40]
+    fy, fx = torch.from_numpy(ys.ravel()), torch.from_numpy(xs.ravel())
+
+    def probs(classes, sure=0.9):  # (6, P): each pixel this sure of its class
+        out = torch.full((6, len(classes)), (1 - sure) / 5)
+        out[classes, torch.arange(len(classes))] = sure
+        return out
+
+    checker = torch.from_numpy(((ys + xs) % 2).ravel() * 3)  # half can, half bottle pixels
+    nearest = torch.zeros(len(fy), dtype=torch.int64)
+    same, parents = split_nested(nearest, probs(checker), fy, fx, (40, 40), 1, 0.25, 0.7)
+    assert torch.equal(same, nearest) and parents.tolist() == [0]
+    block = torch.from_numpy((ys.ravel() < 15) * 3)  # 15 of 40 rows: one region, 37.5 %
+    split, parents = split_nested(nearest, probs(block), fy, fx, (40, 40), 1, 0.25, 0.7)
+    assert parents.tolist() == [0, 0] and torch.equal(split == 1, block == 3)
+    # The same region, its pixels torn between the two categories, stays.
+    torn, parents = split_nested(nearest, probs(block, 0.55), fy, fx, (40, 40), 1, 0.25, 0.7)
+    assert torch.equal(torn, nearest) and parents.tolist() == [0]
+
+
 def test_grouping_finds_nothing_in_an_empty_frame():
     inst = np.zeros((120, 160), np.uint8)
     assert group_instances(_perfect_outputs(inst, inst), inst.shape, stride=2) == []
