@@ -80,8 +80,9 @@ from grasping.seen_grasps import SEEN_TOP, SHALLOW_CATEGORIES, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 UNTRUSTED_SEEN_BONUS = 1.6
-"""Added to a seen-points grasp's prior (-0.2 to 0.4) where the object's pose is not trusted:
-it then ranks above every canonical grasp (prior <= 1.1), whatever the wrist turn (<= 0.2)."""
+"""Added to a seen-points grasp's prior (-0.2 to 0.4) where the object's pose is not trusted
+(or its category is in `PlannerConfig.seen_top_first`): it then ranks above every canonical
+grasp (prior <= 1.1), whatever the wrist turn (<= 0.2)."""
 FAILED_NEAR_M = 0.02
 FAILED_NEAR_DEG = 30.0
 """A candidate this close (position and closing axis, either way) to a failed grasp of the
@@ -141,6 +142,18 @@ class PlannerConfig:
     ones 66 of 89. Off: on those piles it moved GSR / DR 81.2 / 58.5 -> 80.3 / 57.0 (the
     surer grasps, tried after a failure, held 4 of 8 times; most second failures fall on
     the object that just failed, the only one left with a grasp)."""
+    seen_top_first: tuple[str, ...] = ()
+    """Categories whose seen-top grasps rank above their category's even where the scene
+    confirmed the pose. A box shows a level top and a rectangular footprint on any face, so
+    the table refinement's confirmation of one (`upright+footprint`) says little about which
+    face is up: in 160 learned clearing rounds of 5- and 10-object piles (seeds 0-19 and
+    100-119, session 30), a camera's body grasps placed by a confirmed pose held 24 of 41
+    times and a laptop's lid grasps 12 of 26, where their seen-top grasps held 34 of 43 and
+    29 of 34 (of 6 failed body grasps replayed, 4 were on cameras lying on their back or
+    side, called upright). Off: with ("camera", "laptop"), on piles no rule was chosen on
+    (seeds 500-519) the confirmed cameras and laptops held 27 of 35 times against 25 of 35,
+    but GSR / DR read 79.0 / 49.0 and 86.0 / 58.5 against 78.5 / 51.0 and 85.1 / 57.0 (5 and
+    10 objects), and the grasp benchmark's spread clutter 87 of 90 against 88."""
     unconfirmed_poses: bool = False
     """In a clearing round, also try the grasps a pose the scene did not confirm places
     (`is_confident`), last, when no object on the table has any other. Off: in 20
@@ -212,8 +225,9 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
                                              shallow=shallow and target.category
                                              in SHALLOW_CATEGORIES):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
+        first = not pose_confident(target) or target.category in config.seen_top_first
         poses.append((name, pose, GRIPPER_OPENING_M,
-                      prior if pose_confident(target) else prior + UNTRUSTED_SEEN_BONUS))
+                      prior + UNTRUSTED_SEEN_BONUS if first else prior))
     out = []
     for name, pose, feature_width, prior in poses:
         if _repeats_a_failure(pose, target.failed_grasps):

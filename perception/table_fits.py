@@ -43,6 +43,17 @@ def turn_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return Rotation.from_rotvec(axis / norm * angle).as_matrix()
 
 
+def rolled_to(R: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation ``R`` turned about its own y axis until its x axis points along unit
+    ``direction`` (3,), which lies square to that axis (either way round: the turn may be a
+    half turn, which `turn_onto` cannot make)."""
+    y = R[:, 1]
+    roll = np.arctan2(float(y @ np.cross(R[:, 0], direction)), float(R[:, 0] @ direction))
+    from scipy.spatial.transform import Rotation  # lazily, as in `turn_onto`
+
+    return Rotation.from_rotvec(roll * y).as_matrix() @ R
+
+
 def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
 
@@ -188,6 +199,20 @@ def top_roundness(points: np.ndarray, plane: TablePlane) -> float:
     return float(variances[0] / max(variances[1], 1e-12))
 
 
+def top_strip_axis(points: np.ndarray, plane: TablePlane) -> np.ndarray | None:
+    """(3,) unit direction, in the table plane, along which the top of ``points`` (N, 3; its
+    points within `VESSEL_TOP_M` of the highest, as `top_roundness` takes them) runs longest:
+    for a revolved body lying on its side, its axis (either way round). None with fewer than
+    `MIN_PART_POINTS` top points."""
+    height = plane.height(points)
+    top = points[height > np.percentile(height, 98) - VESSEL_TOP_M]
+    if len(top) < MIN_PART_POINTS:
+        return None
+    flat = top - top.mean(axis=0)
+    flat -= np.outer(flat @ plane.normal, plane.normal)
+    return np.linalg.eigh(np.cov(flat.T))[1][:, -1]
+
+
 def off_table(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
                margin: float) -> bool:
     """Whether the estimate and its points both say the object is ``margin`` above the table."""
@@ -198,6 +223,12 @@ def off_table(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
     return seen_bottom > margin and box_bottom > margin
 
 
+def seen_top(points: np.ndarray, plane: TablePlane) -> float:
+    """Height (m) of the top of ``points`` (N, 3, at least one) above the table: their 98th
+    percentile, above the depth noise's outliers."""
+    return float(np.percentile(plane.height(points), 98))
+
+
 def low_enough_to_lie(points: np.ndarray, plane: TablePlane, diameter: float,
                        margin: float) -> bool:
     """Whether the seen points stay below what a cylinder of ``diameter`` lying on the table
@@ -205,7 +236,7 @@ def low_enough_to_lie(points: np.ndarray, plane: TablePlane, diameter: float,
     points to tell: True."""
     if len(points) < MIN_POINTS:
         return True
-    return float(np.percentile(plane.height(points), 98)) <= (1.0 + margin) * diameter
+    return seen_top(points, plane) <= (1.0 + margin) * diameter
 
 
 BODY_RIDGE_SHARE = 0.5
@@ -233,6 +264,29 @@ def lying_body(points: np.ndarray, plane: TablePlane, axis: np.ndarray, centre: 
     across /= np.linalg.norm(across)
     return (centre + float(np.median((ridge - centre) @ across)) * across,
             float(np.percentile(height, 98)))
+
+
+HANDLE_REACH_M = 0.045
+"""A mug's handle reaches at most this far outside its body (`lying_handle`)."""
+
+
+def lying_handle(points: np.ndarray, axis: np.ndarray, centre: np.ndarray, radius: float,
+                 length: float, margin_m: float) -> np.ndarray | None:
+    """(3,) unit direction, square to ``axis`` (3,), from the axis of a mug lying on its side
+    (through ``centre`` (3,), its body ``radius`` and ``length``) to its handle: the mean
+    of its ``points`` (N, 3) that lie more than ``margin_m`` (and less than
+    `HANDLE_REACH_M`) outside the body, along its middle 90 %; None where fewer than
+    `MIN_PART_POINTS` do (the handle underneath or hidden)."""
+    rel = points - centre
+    along = rel @ axis
+    radial = rel - np.outer(along, axis)
+    distance = np.linalg.norm(radial, axis=1)
+    handle = ((distance > radius + margin_m) & (distance < radius + HANDLE_REACH_M)
+              & (np.abs(along) < 0.45 * length))
+    if handle.sum() < MIN_PART_POINTS:
+        return None
+    direction = radial[handle].mean(axis=0)
+    return direction / max(float(np.linalg.norm(direction)), 1e-12)
 
 
 INSIDE_SHARE = 0.6

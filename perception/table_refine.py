@@ -34,7 +34,8 @@ plane (`perception.table`), an estimate is corrected in these cases:
    plane, its seen top no higher than its body's diameter allows): the
    axis is laid flat and the body's axis put one radius above the table.
    One leaning on another in a pile rises higher, and keeps the network's
-   tilt.
+   tilt. A mug whose top is a strip as low as that lies too, whatever the
+   network's tilt: its axis is the strip's (`top_strip_axis`).
 6. Open vessels (bowl, mug) upright or upside down: which, the points say.
    Seen from above, an upright vessel's middle is its inside, well below
    its rim; an upside-down one's middle is its base, its highest part. (In
@@ -100,13 +101,17 @@ from perception.table_fits import (
     flat_part_height,
     low_enough_to_lie,
     lying_body,
+    lying_handle,
     off_table,
     open_end,
     open_side_up,
+    rolled_to,
     round_width,
+    seen_top,
     snap_to_footprint,
     snap_to_handle,
     top_roundness,
+    top_strip_axis,
     turn_onto,
 )
 from perception.types import PoseEstimate
@@ -152,6 +157,17 @@ class TableRefineConfig:
     made lying mugs 1-2 cm too narrow, and put one's mouth at its base. Of 24 single mugs
     that a pile laid on their side (seeds 0-39, detector masks), 9 were laid flat and 9
     picked, against 7 picked before; the network called 10 of the others upright."""
+    mug_strip_axis: bool = True
+    """Lay a mug flat along its top's strip (`top_strip_axis`) where the network's axis is
+    not near level but the points say the mug lies: its top a strip (`top_roundness` below
+    ``level_top_ratio``) no higher than its body's diameter allows. Without it such mugs, the
+    top test refusing them as upright, were left as the network gave them, and only the
+    seen-top grasps, across bodies most of which are wider than the opening, were tried: 3 of
+    20 clearing rounds of 5-object piles (seeds 500-519) ended on a lone mug lying so."""
+    lying_handle: bool = True
+    """Roll a mug laid flat about its axis to the handle its points show (`lying_handle`):
+    the network's roll of a lying mug is its own, and a box reaching out the wrong way
+    halves its 3D IoU."""
     lying_margin: float = 0.3
     """A bottle or can whose seen top rises above its diameter times 1 + this is not lying
     on the table (in a pile it leans on another): it keeps the network's tilt."""
@@ -254,11 +270,22 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     tilt = angle_deg(R[:, 1], n)
     mug = estimate.category == "mug"
     lies = estimate.category in LYING_CATEGORIES or (mug and config.lay_mugs_flat)
-    if (lies and abs(90.0 - tilt) < config.lying_deg
-            and low_enough_to_lie(points, plane, body_diameter(estimate.category, size),
-                                  config.lying_margin)):
-        y = R[:, 1] - (R[:, 1] @ n) * n
-        R = turn_onto(R[:, 1], y / np.linalg.norm(y)) @ R
+    low = lies and low_enough_to_lie(points, plane, body_diameter(estimate.category, size),
+                                     config.lying_margin)
+    axis = None
+    if low and abs(90.0 - tilt) < config.lying_deg:
+        axis = R[:, 1] - (R[:, 1] @ n) * n
+    elif (low and mug and config.mug_strip_axis and not cut and len(points) >= MIN_POINTS
+          and seen_top(points, plane) < (size[1] + size[2]) / 2
+          and top_roundness(points, plane) < config.level_top_ratio):
+        # Lower than halfway from the network's diameter up to its height: a mug standing
+        # shows its height (a spread val mug whose rim read as a strip was laid flat before
+        # this test).
+        axis = top_strip_axis(points, plane)  # lying, whatever the network's tilt
+        if axis is not None and axis @ R[:, 1] < 0:
+            axis = -axis  # the network's end first; `open_end` has the last word
+    if axis is not None:
+        R = turn_onto(R[:, 1], axis / np.linalg.norm(axis)) @ R
         # The body's axis, one radius above the table (a mug's box reaches out to its handle).
         offset = R @ body_axis_offset(estimate.category, size)
         on_axis, diameter = t + offset, body_diameter(estimate.category, size)
@@ -270,6 +297,11 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
             offset = R @ body_axis_offset(estimate.category, size)
             if open_end(points, R[:, 1], on_axis, diameter / 2) == -1.0:
                 R = R @ TURN_OVER  # its mouth at the other end, the handle kept
+            handle = lying_handle(points, R[:, 1], on_axis, diameter / 2, size[1],
+                                  config.handle_margin_m)
+            if handle is not None and config.lying_handle:
+                R = rolled_to(R, handle)
+                offset = R @ body_axis_offset(estimate.category, size)
         t = on_axis - offset + (diameter / 2 - plane.height(on_axis)) * n
         return replace(estimate, R=R, t=t, size=size, refinement="lying")
     vessel = estimate.category in config.open_categories

@@ -43,3 +43,16 @@ def upright(x, y, yaw, half_height):
     T[:3, :3] = [[c, 0, s], [s, 0, -c], [0, 1, 0]]
     T[:3, 3] = [x, y, half_height]
     return T
+
+
+def box_points(centre, half_extents, n=3000, seed=0):
+    """(n, 3) points on the top and the four sides of a box standing on the table at ``centre``
+    (x, y of its middle; its bottom at z = 0), ``half_extents`` (3,) along world x, y, z."""
+    rng = np.random.default_rng(seed)
+    h = np.asarray(half_extents, float)
+    p = rng.uniform(-1, 1, (n, 3)) * h
+    face = rng.integers(0, 5, n)  # 0: the top; 1-4: the sides at -x, +x, -y, +y
+    p[face == 0, 2] = h[2]
+    for k, (axis, sign) in enumerate(((0, -1), (0, 1), (1, -1), (1, 1)), start=1):
+        p[face == k, axis] = sign * h[axis]
+    return p + [centre[0], centre[1], h[2]]

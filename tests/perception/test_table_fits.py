@@ -8,8 +8,11 @@ from perception.table_fits import (
     fit_circle_centre,
     flat_part_height,
     lying_body,
+    lying_handle,
     open_end,
+    rolled_to,
     round_width,
+    top_strip_axis,
     turn_onto,
 )
 from tests.perception.table_scene import TABLE, UP, in_plane_basis, table_centre
@@ -98,6 +101,40 @@ def test_a_handle_on_top_is_not_taken_for_the_body():
     centre, diameter = lying_body(np.concatenate([body, handle]), TABLE, u, guess, 0.07, 0.1)
     assert diameter == 0.07 and centre is guess
     assert lying_body(body[:5], TABLE, u, guess, 0.07, 0.1) == (guess, 0.07)  # too few
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_lying_mugs_handle_is_found_beside_its_body(side):
+    rng = np.random.default_rng(6)
+    u, w = in_plane_basis(UP)
+    axis_point = table_centre() + 0.04 * UP
+    body = lying_cylinder_points(rng, axis_point, u, 0.04, 0.1)
+    # A handle sticking out 1.5-3 cm beside the body, level, 4 cm along the axis.
+    handle = (axis_point + rng.uniform(-0.02, 0.02, (200, 1)) * u
+              + side * rng.uniform(0.055, 0.07, (200, 1)) * w)
+    found = lying_handle(np.concatenate([body, handle]), u, axis_point, 0.04, 0.1, 0.012)
+    assert found @ (side * w) > 0.99 and abs(found @ u) < 1e-9
+    assert lying_handle(body, u, axis_point, 0.04, 0.1, 0.012) is None  # hidden underneath
+    # A neighbour's points beyond a handle's reach are not a handle.
+    far = axis_point + side * rng.uniform(0.1, 0.12, (200, 1)) * w
+    assert lying_handle(np.concatenate([body, far]), u, axis_point, 0.04, 0.1, 0.012) is None
+
+
+def test_a_lying_bodys_top_runs_along_its_axis():
+    rng = np.random.default_rng(7)
+    u, _ = in_plane_basis(UP)
+    points = lying_cylinder_points(rng, table_centre() + 0.04 * UP, u, 0.04, 0.1)
+    assert abs(top_strip_axis(points, TABLE) @ u) > 0.99
+    assert top_strip_axis(points[:5], TABLE) is None
+
+
+@pytest.mark.parametrize("deg", [30.0, 180.0])
+def test_rolled_to_turns_x_about_y_even_by_a_half_turn(deg):
+    R = Rotation.from_euler("xyz", [20, 50, -10], degrees=True).as_matrix()
+    target = Rotation.from_rotvec(np.radians(deg) * R[:, 1]).as_matrix() @ R[:, 0]
+    out = rolled_to(R, target)
+    np.testing.assert_allclose(out[:, 0], target, atol=1e-9)
+    np.testing.assert_allclose(out[:, 1], R[:, 1], atol=1e-9)
 
 
 def lying_mug_points(rng, axis, mouth, radius=0.04, length=0.1):

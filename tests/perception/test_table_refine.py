@@ -117,6 +117,31 @@ def test_a_lying_mug_is_laid_flat_with_its_body_on_the_table():
     assert np.linalg.norm((body_axis - axis_point) - ((body_axis - axis_point) @ u) * u) < 0.003
 
 
+def test_a_lying_mug_is_rolled_to_the_handle_its_points_show():
+    size = np.array([0.11, 0.1, 0.08])
+    u, w = in_plane_basis(UP)
+    R = np.stack([w, u, np.cross(w, u)], axis=1)  # the handle toward +w, level
+    axis_point = table_centre() + 0.04 * UP
+    rng = np.random.default_rng(9)
+    phi = rng.uniform(-1.2, np.pi, 3000)
+    along = rng.uniform(-0.05, 0.05, (3000, 1))
+    body = axis_point + along * u + 0.04 * (np.cos(phi)[:, None] * w
+                                            + np.sin(phi)[:, None] * UP)
+    handle = (axis_point + rng.uniform(-0.02, 0.02, (200, 1)) * u
+              + rng.uniform(0.055, 0.068, (200, 1)) * w)
+    points = np.concatenate([body, handle])
+    # The network's roll about the axis is off by 90 deg: its handle points up.
+    R_net = turn(u, 90) @ R
+    t = axis_point + R_net @ np.array([0.015, 0.0, 0.0])
+    out = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), points, TABLE, CONFIG)
+    assert out.refinement == "lying" and out.R[:, 0] @ w > 0.99
+    body_axis = out.t + out.R @ np.array([(out.size[2] - out.size[0]) / 2, 0.0, 0.0])
+    assert np.linalg.norm((body_axis - axis_point) - ((body_axis - axis_point) @ u) * u) < 0.003
+    unrolled = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), points, TABLE,
+                               replace(CONFIG, lying_handle=False))
+    assert abs(unrolled.R[:, 0] @ w) < 0.2  # the network's roll kept
+
+
 def test_a_bottle_leaning_on_another_keeps_its_tilt():
     size = np.array([0.07, 0.2, 0.07])
     u, w = in_plane_basis(UP)
@@ -193,7 +218,7 @@ def test_a_hidden_handle_keeps_the_network_yaw():
     assert rotation_error_deg(out.R, net_R, symmetric=False) < 1e-3
 
 
-def test_a_mug_on_its_side_taken_as_upright_is_left_alone():
+def test_a_mug_on_its_side_taken_as_upright_is_laid_flat_along_its_top():
     rng = np.random.default_rng(8)
     radius, length = 0.039, 0.0975  # the middle of the procedural mugs' sizes
     u, v = in_plane_basis(UP)
@@ -206,7 +231,19 @@ def test_a_mug_on_its_side_taken_as_upright_is_left_alone():
     R, t = resting_box(30, size, table_centre())
     net = PoseEstimate("mug", R, t, size, 1.0)
     assert top_roundness(points, TABLE) < CONFIG.level_top_ratio
-    assert refine_estimate(net, points, TABLE, CONFIG) is net
+    # Its top is a strip no higher than its body: it lies along the strip, whatever the
+    # network's tilt; without that rule, the level-top test leaves it alone.
+    flat = refine_estimate(net, points, TABLE, CONFIG)
+    assert flat.refinement == "lying" and abs(flat.R[:, 1] @ UP) < 1e-9
+    assert abs(flat.R[:, 1] @ u) > 0.99
+    assert flat.size[2] == pytest.approx(2 * radius, abs=0.003)
+    assert refine_estimate(net, points, TABLE, replace(CONFIG, mug_strip_axis=False)) is net
+    # Leaning on another, the same strip rises higher than a lying body would: left alone.
+    assert refine_estimate(net, points + 0.05 * UP, TABLE, CONFIG) is net
+    # As high as halfway up from the network's diameter to its height (a mug standing, its
+    # rim half hidden, can show such a strip): left alone.
+    stretched = points + np.outer((points - table_centre()) @ UP * 0.2, UP)
+    assert refine_estimate(net, stretched, TABLE, CONFIG) is net
     # Cut by the image's edge, its top may be part of a rim: the test is not made.
     assert refine_estimate(net, points, TABLE, CONFIG, cut=True).refinement != ""
     # Standing, the same mug's rim shows a ring: refined as before.
