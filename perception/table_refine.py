@@ -35,7 +35,9 @@ plane (`perception.table`), an estimate is corrected in these cases:
    axis is laid flat and the body's axis put one radius above the table.
    One leaning on another in a pile rises higher, and keeps the network's
    tilt. A mug whose top is a strip as low as that lies too, whatever the
-   network's tilt: its axis is the strip's (`top_strip_axis`).
+   network's tilt, where its points tell which end is the mouth: its axis
+   is the strip's (`top_strip_axis`). A mug laid flat is rolled about its
+   axis to the handle its points show (`lying_handle`).
 6. Open vessels (bowl, mug) upright or upside down: which, the points say.
    Seen from above, an upright vessel's middle is its inside, well below
    its rim; an upside-down one's middle is its base, its highest part. (In
@@ -163,11 +165,16 @@ class TableRefineConfig:
     ``level_top_ratio``) no higher than its body's diameter allows. Without it such mugs, the
     top test refusing them as upright, were left as the network gave them, and only the
     seen-top grasps, across bodies most of which are wider than the opening, were tried: 3 of
-    20 clearing rounds of 5-object piles (seeds 500-519) ended on a lone mug lying so."""
+    20 clearing rounds of 5-object piles (seeds 500-519) ended on a lone mug lying so. Where
+    the points do not tell which end is the mouth (`open_end`), the mug is still left alone:
+    the network's end says nothing once its axis is not the strip's. On 120 pile val frames
+    (with `lying_handle`) the mugs' 10 deg 5 cm read 30.1 against 19.5 (renderer's masks)
+    and 15.0 against 13.3 (detector's)."""
     lying_handle: bool = True
     """Roll a mug laid flat about its axis to the handle its points show (`lying_handle`):
-    the network's roll of a lying mug is its own, and a box reaching out the wrong way
-    halves its 3D IoU."""
+    the network's roll of a lying mug is its own, and its box then reaches out the wrong
+    way (with `mug_strip_axis`, before the axis was put one radius up, the pile val mugs'
+    IoU50 read 72.6 with the roll and 60.2 without)."""
     lying_margin: float = 0.3
     """A bottle or can whose seen top rises above its diameter times 1 + this is not lying
     on the table (in a pile it leans on another): it keeps the network's tilt."""
@@ -272,7 +279,7 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     lies = estimate.category in LYING_CATEGORIES or (mug and config.lay_mugs_flat)
     low = lies and low_enough_to_lie(points, plane, body_diameter(estimate.category, size),
                                      config.lying_margin)
-    axis = None
+    axis, along_strip = None, False
     if low and abs(90.0 - tilt) < config.lying_deg:
         axis = R[:, 1] - (R[:, 1] @ n) * n
     elif (low and mug and config.mug_strip_axis and not cut and len(points) >= MIN_POINTS
@@ -281,9 +288,9 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         # Lower than halfway from the network's diameter up to its height: a mug standing
         # shows its height (a spread val mug whose rim read as a strip was laid flat before
         # this test).
-        axis = top_strip_axis(points, plane)  # lying, whatever the network's tilt
+        axis, along_strip = top_strip_axis(points, plane), True  # whatever the network's tilt
         if axis is not None and axis @ R[:, 1] < 0:
-            axis = -axis  # the network's end first; `open_end` has the last word
+            axis = -axis  # the nearer way round; only `open_end` tells the mouth
     if axis is not None:
         R = turn_onto(R[:, 1], axis / np.linalg.norm(axis)) @ R
         # The body's axis, one radius above the table (a mug's box reaches out to its handle).
@@ -292,14 +299,21 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
         if mug:
             on_axis, diameter = lying_body(points, plane, R[:, 1], on_axis, diameter,
                                            size[1])
+            # One radius up: the points' inside and outside are measured from the axis.
+            on_axis = on_axis + (diameter / 2 - plane.height(on_axis)) * n
             size[0] += diameter - size[2]  # the handle keeps its reach
             size[2] = diameter
             offset = R @ body_axis_offset(estimate.category, size)
-            if open_end(points, R[:, 1], on_axis, diameter / 2) == -1.0:
+            mouth = open_end(points, R[:, 1], on_axis, diameter / 2)
+            if mouth is None and along_strip:
+                # The network's axis is not the strip's, so nothing says which end opens,
+                # and a rim pinch at the base misses.
+                return estimate
+            if mouth == -1.0:
                 R = R @ TURN_OVER  # its mouth at the other end, the handle kept
-            handle = lying_handle(points, R[:, 1], on_axis, diameter / 2, size[1],
-                                  config.handle_margin_m)
-            if handle is not None and config.lying_handle:
+            handle = None if not config.lying_handle else lying_handle(
+                points, R[:, 1], on_axis, diameter / 2, size[1], config.handle_margin_m)
+            if handle is not None:
                 R = rolled_to(R, handle)
                 offset = R @ body_axis_offset(estimate.category, size)
         t = on_axis - offset + (diameter / 2 - plane.height(on_axis)) * n

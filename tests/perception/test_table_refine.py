@@ -130,9 +130,10 @@ def test_a_lying_mug_is_rolled_to_the_handle_its_points_show():
     handle = (axis_point + rng.uniform(-0.02, 0.02, (200, 1)) * u
               + rng.uniform(0.055, 0.068, (200, 1)) * w)
     points = np.concatenate([body, handle])
-    # The network's roll about the axis is off by 90 deg: its handle points up.
+    # The network's roll about the axis is off by 90 deg (its handle points up), and its
+    # centre 1.5 cm too high.
     R_net = turn(u, 90) @ R
-    t = axis_point + R_net @ np.array([0.015, 0.0, 0.0])
+    t = axis_point + R_net @ np.array([0.015, 0.0, 0.0]) + 0.015 * UP
     out = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), points, TABLE, CONFIG)
     assert out.refinement == "lying" and out.R[:, 0] @ w > 0.99
     body_axis = out.t + out.R @ np.array([(out.size[2] - out.size[0]) / 2, 0.0, 0.0])
@@ -231,11 +232,23 @@ def test_a_mug_on_its_side_taken_as_upright_is_laid_flat_along_its_top():
     R, t = resting_box(30, size, table_centre())
     net = PoseEstimate("mug", R, t, size, 1.0)
     assert top_roundness(points, TABLE) < CONFIG.level_top_ratio
+    # Neither end shows (its axis runs across the line of sight): which end opens, nothing
+    # says, so it is left as the network gave it.
+    assert refine_estimate(net, points, TABLE, CONFIG) is net
+    # Its base's face, a disc at the end toward the camera (at the origin), tells the mouth.
+    toward = -np.sign(centre @ u)
+    across = np.cross(UP, u)
+    ring = rng.uniform(0, 2 * np.pi, 800)
+    d = radius * np.sqrt(rng.uniform(0, 1, 800))
+    base = (centre + toward * length / 2 * u
+            + d[:, None] * (np.cos(ring)[:, None] * across + np.sin(ring)[:, None] * UP))
+    points = np.concatenate([points, base])
     # Its top is a strip no higher than its body: it lies along the strip, whatever the
-    # network's tilt; without that rule, the level-top test leaves it alone.
+    # network's tilt, its mouth away from the camera; without that rule, the level-top test
+    # leaves it alone.
     flat = refine_estimate(net, points, TABLE, CONFIG)
     assert flat.refinement == "lying" and abs(flat.R[:, 1] @ UP) < 1e-9
-    assert abs(flat.R[:, 1] @ u) > 0.99
+    assert flat.R[:, 1] @ (-toward * u) > 0.99
     assert flat.size[2] == pytest.approx(2 * radius, abs=0.003)
     assert refine_estimate(net, points, TABLE, replace(CONFIG, mug_strip_axis=False)) is net
     # Leaning on another, the same strip rises higher than a lying body would: left alone.
