@@ -146,7 +146,7 @@ class PlannerConfig:
     """Categories whose seen-top grasps rank above their category's even where the scene
     confirmed the pose. A box shows a level top and a rectangular footprint on any face, so
     the table refinement's confirmation of one (`upright+footprint`) says little about which
-    face is up: in 160 learned clearing rounds of 5- and 10-object piles (seeds 0-19 and
+    face is up: in 80 learned clearing rounds of 5- and 10-object piles (seeds 0-19 and
     100-119, session 30), a camera's body grasps placed by a confirmed pose held 24 of 41
     times and a laptop's lid grasps 12 of 26, where their seen-top grasps held 34 of 43 and
     29 of 34 (of 6 failed body grasps replayed, 4 were on cameras lying on their back or
