@@ -174,7 +174,10 @@ class TableRefineConfig:
     """Roll a mug laid flat about its axis to the handle its points show (`lying_handle`):
     the network's roll of a lying mug is its own, and its box then reaches out the wrong
     way (with `mug_strip_axis`, before the axis was put one radius up, the pile val mugs'
-    IoU50 read 72.6 with the roll and 60.2 without)."""
+    IoU50 read 72.6 with the roll and 60.2 without). Where no handle shows, it is put
+    level on the body's far side from the camera, where it is hidden (pile val mugs: IoU50
+    74.3 against 72.6 and 54.9 against 51.3, renderer's and detector's masks; 10 deg 5 cm
+    the same)."""
     lying_margin: float = 0.3
     """A bottle or can whose seen top rises above its diameter times 1 + this is not lying
     on the table (in a pile it leans on another): it keeps the network's tilt."""
@@ -313,6 +316,12 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
                 R = R @ TURN_OVER  # its mouth at the other end, the handle kept
             handle = None if not config.lying_handle else lying_handle(
                 points, R[:, 1], on_axis, diameter / 2, size[1], config.handle_margin_m)
+            if handle is None and config.lying_handle:
+                # Unseen, the handle is not on the side the camera (the frame's origin)
+                # looks at: put it level, on the far side.
+                away = np.cross(n, R[:, 1])
+                handle = away if away @ on_axis > 0 else -away
+                handle = handle / np.linalg.norm(handle)
             if handle is not None:
                 R = rolled_to(R, handle)
                 offset = R @ body_axis_offset(estimate.category, size)

@@ -143,6 +143,27 @@ def test_a_lying_mug_is_rolled_to_the_handle_its_points_show():
     assert abs(unrolled.R[:, 0] @ w) < 0.2  # the network's roll kept
 
 
+def test_a_lying_mugs_unseen_handle_is_put_level_on_its_far_side():
+    # Lying across the line of sight (along w), its handle nowhere among the points: it is
+    # not on the side the camera (the origin) sees, so it goes level on the far side, not up
+    # where the network put it.
+    size = np.array([0.11, 0.1, 0.08])
+    u, w = in_plane_basis(UP)  # u runs toward the camera
+    axis_point = table_centre() + 0.04 * UP
+    rng = np.random.default_rng(10)
+    phi = rng.uniform(0.0, np.pi, 3000)
+    body = axis_point + rng.uniform(-0.05, 0.05, (3000, 1)) * w + 0.04 * (
+        np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * UP)
+    R_up = np.stack([UP, w, np.cross(UP, w)], axis=1)  # lying along w, the handle up
+    t = axis_point + R_up @ np.array([0.015, 0.0, 0.0])
+    out = refine_estimate(PoseEstimate("mug", R_up, t, size, 1.0), body, TABLE, CONFIG)
+    far = axis_point - (axis_point @ w) * w - (axis_point @ UP) * UP
+    assert out.refinement == "lying" and out.R[:, 0] @ (far / np.linalg.norm(far)) > 0.99
+    kept = refine_estimate(PoseEstimate("mug", R_up, t, size, 1.0), body, TABLE,
+                           replace(CONFIG, lying_handle=False))
+    assert kept.R[:, 0] @ UP > 0.99
+
+
 def test_a_bottle_leaning_on_another_keeps_its_tilt():
     size = np.array([0.07, 0.2, 0.07])
     u, w = in_plane_basis(UP)
