@@ -314,15 +314,14 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
                 return estimate
             if mouth == -1.0:
                 R = R @ TURN_OVER  # its mouth at the other end, the handle kept
-            handle = None if not config.lying_handle else lying_handle(
-                points, R[:, 1], on_axis, diameter / 2, size[1], config.handle_margin_m)
-            if handle is None and config.lying_handle:
-                # Unseen, the handle is not on the side the camera (the frame's origin)
-                # looks at: put it level, on the far side.
-                away = np.cross(n, R[:, 1])
-                handle = away if away @ on_axis > 0 else -away
-                handle = handle / np.linalg.norm(handle)
-            if handle is not None:
+            if config.lying_handle:
+                handle = lying_handle(points, R[:, 1], on_axis, diameter / 2, size[1],
+                                      config.handle_margin_m)
+                if handle is None:
+                    # Unseen, it is not on the side the camera (the frame's origin) looks
+                    # at: level, on the far side.
+                    across = np.cross(n, R[:, 1])
+                    handle = np.sign(across @ on_axis or 1.0) * across / np.linalg.norm(across)
                 R = rolled_to(R, handle)
                 offset = R @ body_axis_offset(estimate.category, size)
         t = on_axis - offset + (diameter / 2 - plane.height(on_axis)) * n
