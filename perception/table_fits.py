@@ -180,6 +180,21 @@ VESSEL_TOP_M = 0.005
 side shows a strip of its body this deep about 4 cm wide and as long as the mug is tall.)"""
 
 
+def _top_spread(points: np.ndarray, plane: TablePlane
+                ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Eigenvalues (3,) ascending and eigenvectors (3, 3, columns) of the covariance of the
+    top of ``points`` (N, 3; those within `VESSEL_TOP_M` of the highest) projected onto the
+    table plane (the first eigenvalue, the normal's, is 0); None with fewer than
+    `MIN_PART_POINTS` top points."""
+    height = plane.height(points)
+    top = points[height > np.percentile(height, 98) - VESSEL_TOP_M]
+    if len(top) < MIN_PART_POINTS:
+        return None
+    flat = top - top.mean(axis=0)
+    flat -= np.outer(flat @ plane.normal, plane.normal)
+    return np.linalg.eigh(np.cov(flat.T))
+
+
 def top_roundness(points: np.ndarray, plane: TablePlane) -> float:
     """How round the top of ``points`` (N, 3) looks from above: the smaller over the larger
     variance of the top's (`VESSEL_TOP_M`) footprint along its principal axes, in [0, 1].
@@ -189,13 +204,10 @@ def top_roundness(points: np.ndarray, plane: TablePlane) -> float:
     leaning on another is the highest strip of its body: a sliver (near 0). 0 with fewer
     than `MIN_PART_POINTS` top points.
     """
-    height = plane.height(points)
-    top = points[height > np.percentile(height, 98) - VESSEL_TOP_M]
-    if len(top) < MIN_PART_POINTS:
+    spread = _top_spread(points, plane)
+    if spread is None:
         return 0.0
-    flat = top - top.mean(axis=0)
-    flat -= np.outer(flat @ plane.normal, plane.normal)
-    variances = np.linalg.eigvalsh(np.cov(flat.T))[1:]  # the normal's is 0
+    variances = spread[0][1:]  # the normal's is 0
     return float(variances[0] / max(variances[1], 1e-12))
 
 
@@ -204,13 +216,8 @@ def top_strip_axis(points: np.ndarray, plane: TablePlane) -> np.ndarray | None:
     points within `VESSEL_TOP_M` of the highest, as `top_roundness` takes them) runs longest:
     for a revolved body lying on its side, its axis (either way round). None with fewer than
     `MIN_PART_POINTS` top points."""
-    height = plane.height(points)
-    top = points[height > np.percentile(height, 98) - VESSEL_TOP_M]
-    if len(top) < MIN_PART_POINTS:
-        return None
-    flat = top - top.mean(axis=0)
-    flat -= np.outer(flat @ plane.normal, plane.normal)
-    return np.linalg.eigh(np.cov(flat.T))[1][:, -1]
+    spread = _top_spread(points, plane)
+    return None if spread is None else spread[1][:, -1]
 
 
 def off_table(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
