@@ -75,10 +75,17 @@ class CategoryTrainConfig:
     session 28: pile category 94.4 -> 97.2 %; its crops of 16,000 frames took 22 min)."""
     mask_jitter: float = 0.3
     """Share of crops whose mask grows (half of them) or shrinks by one pixel at a step."""
+    colour_jitter: bool = False
+    """Also recolour every crop at each step (`jitter_colours`): the test split's objects
+    wear other colours than the training split's (on in the classifier shipped since
+    session 33)."""
     threads: int = 2
     """torch CPU threads."""
     seed: int = 0
     """Seeds the crops' framing, sampling, augmentation and initialisation."""
+    crop_seed: int | None = None
+    """Seeds the crops' framing alone (None: ``seed``): runs that differ in their training
+    seed can still share one set of crops."""
 
 
 def training_crops(folders: Sequence[str | Path], min_pixels: int = 16, seed: int = 0,
@@ -156,6 +163,26 @@ def jitter_masks(crops: torch.Tensor, share: float, generator: torch.Generator) 
     return out
 
 
+def jitter_colours(crops: torch.Tensor, generator: torch.Generator,
+                   grey_share: float = 0.2) -> torch.Tensor:
+    """``crops`` (B, 6, S, S) with their RGB channels (0-2, in [-0.5, 0.5]) recoloured, each
+    crop its own way: the channels shuffled, ``grey_share`` of them turned to grey, then
+    contrast scaled by 0.7-1.3 and brightness shifted by up to +-0.075, clipped. The hues
+    of an object's textures are drawn per instance (`scenes.textures`) and say little of
+    its category; the print's patterns, the outline, depth and mask, which do, are kept."""
+    b = len(crops)
+    rgb = crops[:, :3]
+    order = torch.stack([torch.randperm(3, generator=generator) for _ in range(b)])
+    rgb = torch.gather(rgb, 1, order[:, :, None, None].expand_as(rgb))
+    grey = torch.rand(b, generator=generator) < grey_share
+    rgb = torch.where(grey[:, None, None, None], rgb.mean(1, keepdim=True).expand_as(rgb), rgb)
+    contrast = 0.7 + 0.6 * torch.rand(b, 1, 1, 1, generator=generator)
+    brightness = 0.15 * (torch.rand(b, 1, 1, 1, generator=generator) - 0.5)
+    out = crops.clone()
+    out[:, :3] = (rgb * contrast + brightness).clamp(-0.5, 0.5)
+    return out
+
+
 VOTE_WEIGHTS = (0.0, 0.5, 1.0, 1.5, 2.0)
 """Weights of the detector's votes against the classifier validated (`combine_categories`)."""
 
@@ -223,7 +250,8 @@ def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val:
     state = torch.load(state_path, weights_only=True) if state_path.exists() else None
     if state is not None and int(state["epoch"]) >= config.epochs:
         return out / "last"  # finished: no crops to gather, nothing to validate
-    crops, scalars, labels = training_crops(data, config.min_pixels, config.seed,
+    crop_seed = config.seed if config.crop_seed is None else config.crop_seed
+    crops, scalars, labels = training_crops(data, config.min_pixels, crop_seed,
                                             detector if config.detector_crops else None,
                                             progress)
     val_set = val_detections(detector, load_detector_frames(val), frames=192)
@@ -252,6 +280,8 @@ def train_category(config: CategoryTrainConfig, data: Sequence[str | Path], val:
                       disable=not progress):
             idx = order[i:i + config.batch_size]
             x = jitter_masks(crops[idx].float(), config.mask_jitter, generator)
+            if config.colour_jitter:
+                x = jitter_colours(x, generator)
             flip = torch.rand(len(idx), generator=generator) < 0.5
             x = torch.where(flip[:, None, None, None], x.flip(3), x)
             loss = F.cross_entropy(net(x, scalars[idx]), labels[idx],

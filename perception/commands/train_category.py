@@ -37,6 +37,11 @@ class TrainCategory:
     detector_crops: bool = False
     """Also train on the detector's detections on the training frames that match an object
     (the masks it sees at run time)."""
+    crop_seed: int | None = None
+    """Seeds the crops' framing alone (None: --seed)."""
+    colour_jitter: bool = False
+    """Recolour the crops at random at every step (channels shuffled, some grey, contrast
+    and brightness): the classifier shipped since session 33 trained so."""
     init: Path | None = None
     """Classifier checkpoint folder a new run starts from (fine-tuning, a schedule of its
     own): a run's last/ or a detector checkpoint folder that holds one."""
@@ -70,7 +75,9 @@ class TrainCategory:
         ensure_writable_dir(self.out)
         config = CategoryTrainConfig(epochs=self.epochs, batch_size=self.batch_size,
                                      lr=self.lr, threads=self.threads, seed=self.seed,
-                                     detector_crops=self.detector_crops)
+                                     detector_crops=self.detector_crops,
+                                     crop_seed=self.crop_seed,
+                                     colour_jitter=self.colour_jitter)
         last = train_category(config, self.data, self.val, detector, self.out,
                               init=self.init)
         print(f"category classifier checkpoint: {last}")

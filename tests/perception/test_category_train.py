@@ -2,7 +2,7 @@ import numpy as np
 import torch
 
 from perception.category_net import CROP_PX
-from perception.category_train import jitter_masks, training_crops
+from perception.category_train import jitter_colours, jitter_masks, training_crops
 from perception.detector_data import load_detector_frames
 from scenes.instance import CATEGORIES
 
@@ -31,6 +31,26 @@ def test_mask_jitter_grows_or_shrinks_masks_by_a_pixel():
     areas = jitter_masks(crops, 0.5, torch.Generator().manual_seed(0))[:, 4].sum((1, 2))
     assert set(areas.tolist()) == {18 * 18.0, 20 * 20.0, 22 * 22.0}
     assert 0.15 < float((areas == 22 * 22).float().mean()) < 0.35
+
+
+def test_colour_jitter_recolours_each_crop_and_keeps_depth_and_mask():
+    generator = torch.Generator().manual_seed(0)
+    crops = torch.rand(400, 6, CROP_PX, CROP_PX, generator=generator) - 0.5
+    out = jitter_colours(crops, generator, grey_share=0.2)
+    assert torch.equal(out[:, 3:], crops[:, 3:])
+    assert out[:, :3].min() >= -0.5 and out[:, :3].max() <= 0.5
+    changed = (out[:, :3] - crops[:, :3]).abs().flatten(1).amax(1) > 1e-3
+    assert bool(changed.all())
+    grey = (out[:, 0] == out[:, 1]).flatten(1).all(1) & (out[:, 1] == out[:, 2]).flatten(1).all(1)
+    assert 0.1 < float(grey.float().mean()) < 0.3
+    # Apart from grey ones, a crop's channels are its own, shuffled, under one contrast and
+    # brightness: each output channel is a perfect linear function of one input channel.
+    k = int(torch.nonzero(~grey)[0])
+    for c in range(3):
+        r = [abs(float(torch.corrcoef(torch.stack([out[k, c].flatten(),
+                                                    crops[k, j].flatten()]))[0, 1]))
+             for j in range(3)]
+        assert max(r) > 0.99 and sorted(r)[1] < 0.1
 
 
 def test_detections_matched_to_objects_take_the_objects_categories(detector_frames):
