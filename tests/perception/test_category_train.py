@@ -44,7 +44,8 @@ def test_colour_jitter_recolours_each_crop_and_keeps_depth_and_mask():
     grey = (out[:, 0] == out[:, 1]).flatten(1).all(1) & (out[:, 1] == out[:, 2]).flatten(1).all(1)
     assert 0.1 < float(grey.float().mean()) < 0.3
     # Apart from grey ones, a crop's channels are its own, shuffled, under one contrast and
-    # brightness: each output channel is a perfect linear function of one input channel.
+    # brightness: each output channel is a linear function (up to the clipping) of one
+    # input channel and uncorrelated with the other two.
     k = int(torch.nonzero(~grey)[0])
     for c in range(3):
         r = [abs(float(torch.corrcoef(torch.stack([out[k, c].flatten(),
