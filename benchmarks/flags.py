@@ -8,13 +8,26 @@ from sim.commands.scene import WorldFlags
 from sim.parallel import ParallelError, Parallelism
 
 
+def add_parallel_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local Ray worker processes (default: this process)")
+    parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
+
+
+def parallelism_of(args: argparse.Namespace, prog: str) -> Parallelism:
+    """The `Parallelism` of ``--workers`` and ``--ray-address``; a one-line exit on bad
+    values."""
+    try:
+        return Parallelism(args.workers, args.ray_address)
+    except ParallelError as err:
+        raise SystemExit(f"{prog}: error: {err}") from None
+
+
 def add_world_and_parallel_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-textures", action="store_true", help="flat-coloured world")
     parser.add_argument("--no-depth-noise", action="store_true",
                         help="perfect images (no depth noise, no RGB sensor model)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="local Ray worker processes (default: this process)")
-    parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
+    add_parallel_flags(parser)
     parser.add_argument("--masks", choices=("detector", "renderer"), default="detector",
                         help="instance masks from the learned detector (default) or the"
                              " renderer (labelled: an easier world)")
@@ -50,12 +63,11 @@ def world_and_parallelism(args: argparse.Namespace, prog: str
     """The world flags, the parallelism (a one-line exit on bad values) and a label of the
     world for the report's title."""
     flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
-    try:
-        parallelism = Parallelism(args.workers, args.ray_address)
-    except ParallelError as err:
-        raise SystemExit(f"{prog}: error: {err}") from None
+    parallelism = parallelism_of(args, prog)
+    masks = "detector masks" if args.masks == "detector" else "renderer masks (easier world)"
+    if "oracle" in args.estimators.split(","):
+        masks += " (the oracle's rows: ground-truth poses, renderer masks)"
     label = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
                        ("sensor noise" if flags.depth_noise else "perfect images (easier world)"),
-                       ("detector masks" if args.masks == "detector"
-                        else "renderer masks (easier world)")])
+                       masks])
     return flags, parallelism, label

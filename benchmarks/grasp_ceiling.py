@@ -1,7 +1,7 @@
 """How many objects of a scene the planner's grasps can take at all: a ceiling on DR.
 
     python -m benchmarks.grasp_ceiling                          # packed 5, pile 5, pile 10
-    python -m benchmarks.grasp_ceiling --rows pile:5 --rounds 20
+    python -m benchmarks.grasp_ceiling --rows pile:5 --rounds 20 --workers 2
 
 For the clutter benchmark's scenes (the same seeds, unbuilt ones replaced by
 the next as there; test-split instances, the world users see), each object
@@ -16,6 +16,15 @@ estimator can reach on these scenes with this planner. Reachability (IK) is
 not checked: the objects lie within the arm's reach by construction. Objects
 the camera does not see at first (under others) are counted apart, and as
 graspable: the ceiling is an upper bound.
+
+Then the scene is cleared as a clearing round with ground-truth poses would
+clear it if every grasp it tried held (`ideal_round`): each attempt
+re-renders and plans as `Episode.clear` does, with the controller's path
+check, and the object planned is taken away (parked as a picked one is), the
+rest settling by physics, until the table is clear or no object left has a
+grasp. Its DR is what the protocol allows this planner with exact poses and
+a hand that never misses; the objects it leaves are listed by category,
+seen or not.
 """
 
 from __future__ import annotations
@@ -27,11 +36,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import argparse  # noqa: E402
 from collections import Counter  # noqa: E402
 
-from tqdm import tqdm  # noqa: E402
-
 from benchmarks.clutter import rounds_per_row  # noqa: E402
-from benchmarks.flags import parse_rows  # noqa: E402
+from benchmarks.flags import add_parallel_flags, parallelism_of, parse_rows  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
+from sim.parallel import run_tasks  # noqa: E402
 
 
 def resting_pose(T_world_obj) -> str:
@@ -44,11 +52,33 @@ def resting_pose(T_world_obj) -> str:
     return "lying" if abs(up) < 0.3 else "tilted"
 
 
+def ideal_round(episode) -> dict:
+    """Clears ``episode``'s scene as `Episode.clear` would if every grasp it planned held:
+    the number of objects removed, why it stopped and the objects left (category, and
+    whether the last perception saw it)."""
+    from grasping.belief import pick_order
+
+    world, removed = episode.world, 0
+    while left := set(episode.on_table()):
+        beliefs, _ = episode.perceive()
+        order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
+        found = episode.first_grasp(order, beliefs)
+        if found is None:
+            return {"removed": removed, "stopped": "no grasp found",
+                    "left": [{"category": world.objects[i].category, "seen": i in beliefs}
+                             for i in sorted(left)]}
+        episode.park(world.objects[found[0].object_id])
+        world.settle()
+        removed += 1
+    return {"removed": removed, "stopped": "table clear", "left": []}
+
+
 def scene_graspability(layout: str, n_objects: int, seed: int,
-                       flags: WorldFlags = WorldFlags()) -> list[dict] | str:
-    """Per seen object: category, resting pose, whether it has a grasp alone and among the
-    others (an object the camera does not see: ``{"hidden": True}``); the layout's error
-    message (a str) when the scene cannot be built."""
+                       flags: WorldFlags = WorldFlags()) -> dict | str:
+    """``"objects"``: per seen object, its category, resting pose and whether it has a grasp
+    alone and among the others (an object the camera does not see: ``{"hidden": True}``);
+    ``"ideal"``: the `ideal_round` of the scene; the layout's error message (a str) when
+    the scene cannot be built."""
     from grasping.controller import home_tcp_pose
     from grasping.episode import Episode
     from grasping.perceive import OracleEstimator
@@ -71,7 +101,8 @@ def scene_graspability(layout: str, n_objects: int, seed: int,
             out.append({"category": b.category, "pose": resting_pose(b.T_world_obj),
                         "alone": bool(candidate_grasps(b, [], T_home, planner)),
                         "among": bool(candidate_grasps(b, others, T_home, planner))})
-        return out + [{"hidden": True}] * (len(world.objects) - len(beliefs))
+        objects = out + [{"hidden": True}] * (len(world.objects) - len(beliefs))
+        return {"objects": objects, "ideal": ideal_round(episode)}
     finally:
         episode.close()
 
@@ -82,22 +113,30 @@ def ceiling_table(results: dict, unbuilt: dict | None = None) -> str:
     unbuilt = unbuilt or {}
     lines = ["| layout, objects | scenes | objects | not seen at first | no grasp even alone |"
              " no grasp among the others | DR ceiling % | no grasp even alone, by category and"
-             " pose |", "|---|---|---|---|---|---|---|---|"]
+             " pose | DR if every grasp held % | left so, by category |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for (layout, n), scenes in results.items():
         built = [s for s in scenes if not isinstance(s, str)]
-        everything = [o for s in built for o in s]
+        everything = [o for s in built for o in s["objects"]]
         objects = [o for o in everything if "hidden" not in o]
         never = [o for o in objects if not o["alone"]]
         blocked = sum(not o["among"] for o in objects)
         which = Counter(f"{o['category']} {o['pose']}" for o in never)
         ceiling = 100 * (1 - len(never) / max(len(everything), 1))
+        ideal_dr = 100 * sum(s["ideal"]["removed"] for s in built) / max(len(everything), 1)
+        left = [o for s in built for o in s["ideal"]["left"]]
+        left_by = Counter(o["category"] for o in left).most_common()
+        unseen = sum(not o["seen"] for o in left)
         skipped = unbuilt.get((layout, n))
         scene_count = f"{len(built)}" + (f" (seeds {', '.join(map(str, skipped))} not built)"
                                          if skipped else "")
         lines.append(f"| {layout}, {n} | {scene_count} | {len(everything)} |"
                      f" {len(everything) - len(objects)} | {len(never)} |"
                      f" {blocked} | {ceiling:.1f} |"
-                     f" {', '.join(f'{k} {v}' for k, v in which.most_common()) or '-'} |")
+                     f" {', '.join(f'{k} {v}' for k, v in which.most_common()) or '-'} |"
+                     f" {ideal_dr:.1f} |"
+                     f" {', '.join(f'{k} {v}' for k, v in left_by) or '-'}"
+                     f"{f' ({unseen} unseen)' if unseen else ''} |")
     return "\n".join(lines)
 
 
@@ -110,12 +149,15 @@ def main() -> None:
                              " by the next, as in benchmarks.clutter)")
     parser.add_argument("--first-seed", type=int, default=0,
                         help="the first scene seed of every row (others measure held-out scenes)")
+    add_parallel_flags(parser)
     args = parser.parse_args()
+    parallelism = parallelism_of(args, "benchmarks.grasp_ceiling")
     rows = parse_rows(args.rows, "benchmarks.grasp_ceiling")
 
     def run_wave(keys):
-        return [scene_graspability(layout, n, seed)
-                for layout, n, _, seed in tqdm(keys, desc="ceiling", unit="scene")], 0
+        run = run_tasks(scene_graspability, [(layout, n, seed) for layout, n, _, seed in keys],
+                        parallelism, desc="ceiling", unit="scene")
+        return run.results, run.retries
 
     # The clutter benchmark's scenes: the first R seeds of each row that can be built.
     by_seed, unbuilt, _ = rounds_per_row(rows, ["ceiling"], args.first_seed, args.rounds,

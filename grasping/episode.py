@@ -247,11 +247,17 @@ class Episode:
 
     def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict,
                          surest_first: bool = False) -> PickResult | None:
-        """Plans the objects in ``order`` and executes the first grasp found; None when no
-        object has one. ``surest_first`` (the attempt after a failure, with
-        `PlannerConfig.surest_after_a_failure`): of the confident grasps, the first a
-        confirmed pose places rather than the seen top, where an object has one.
-        Confident grasps (`planner.is_confident`) come first, for every
+        """Executes the first grasp `first_grasp` finds; None when no object has one."""
+        found = self.first_grasp(order, beliefs, surest_first)
+        return None if found is None else self._attempt(*found, raw)
+
+    def first_grasp(self, order: list[ObjectBelief], beliefs: dict, surest_first: bool = False
+                    ) -> tuple[ObjectBelief, list[ObjectBelief], Grasp] | None:
+        """Plans the objects in ``order`` and returns the first grasp found, with its target
+        and the neighbours it keeps clear of; None when no object has one. ``surest_first``
+        (the attempt after a failure, with `PlannerConfig.surest_after_a_failure`): of the
+        confident grasps, the first a confirmed pose places rather than the seen top, where
+        an object has one. Confident grasps (`planner.is_confident`) come first, for every
         object; then the shallow seen-top grasps of a camera (`seen_grasps.SHALLOW_DEPTH_M`);
         then, with `PlannerConfig.retry_confirmed_poses`, all the grasps of objects whose
         pose the scene confirmed but a grasp failed on; then, with
@@ -281,9 +287,9 @@ class Episode:
                 if surest_first and grasp.source == SEEN_TOP:
                     fallback = fallback or (target, others, grasp)
                     continue
-                return self._attempt(target, others, grasp, raw)
+                return target, others, grasp
             if fallback is not None:
-                return self._attempt(*fallback, raw)
+                return fallback
         return None
 
     def _attempt(self, target: ObjectBelief, others: list[ObjectBelief], grasp: Grasp,
@@ -369,17 +375,22 @@ class Episode:
 
     def _finish(self, obj, success: bool) -> None:
         """Parks a picked object beside the table, opens the hand and goes home."""
-        data = self.world.data
         if success:
-            slot = len(self.parked)
-            data.qpos[obj.qpos_adr:obj.qpos_adr + 3] = [-0.5, -0.5 + 0.2 * slot, FLOOR_Z + 0.2]
-            data.qvel[obj.dof_adr:obj.dof_adr + 6] = 0.0
-            self.parked.add(obj.id)
-            mujoco.mj_forward(self.world.model, data)
+            self.park(obj)
         home = home_tcp_pose(self.world)
         self.controller.sync()
         self.controller.move(home, self.config.retreat_s, MAX_FINGER_OPENING_M, settle=0.2,
                              on_tick=self._tick)
+
+    def park(self, obj) -> None:
+        """Moves an object off the table onto the floor beside it, out of every later frame
+        and pick (a picked object; `benchmarks.grasp_ceiling` takes objects away so)."""
+        data = self.world.data
+        slot = len(self.parked)
+        data.qpos[obj.qpos_adr:obj.qpos_adr + 3] = [-0.5, -0.5 + 0.2 * slot, FLOOR_Z + 0.2]
+        data.qvel[obj.dof_adr:obj.dof_adr + 6] = 0.0
+        self.parked.add(obj.id)
+        mujoco.mj_forward(self.world.model, data)
 
     def close(self) -> None:
         self.renderer.close()
