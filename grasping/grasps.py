@@ -134,8 +134,12 @@ def rim_grasps(rim_radius: float, y_top: float, slope: float, prior: float,
     return out
 
 
-RIM_ACROSS_DEG = (45.0, -45.0, 90.0, -90.0)
-"""Turns (deg) of a mug's rim pinch about its closing axis (`across_the_rim`)."""
+RIM_ACROSS_DEG = (45.0, -45.0)
+"""Turns (deg) of a mug's rim pinch about its closing axis (`across_the_rim`). Not 90: in
+the 5- and 10-object pile rounds of seeds 0-19 and 100-119 (oracle and learned) and
+500-519 (learned), the pinches turned by 90 deg, straight down onto the wall beside the
+opening, held 0 times of 16 (13 missed, 2 collisions, 1 slipped), those turned by 45 deg
+23 of 24."""
 RIM_ACROSS_COS = np.cos(np.radians(45.0))
 """A mug whose axis lies more than 45 deg from the table's up gets the pinches across its rim
 (standing, its rim pinches from above take it, and the extra candidates would quadruple the
@@ -151,9 +155,9 @@ def across_the_rim(grasp: CanonicalGrasp, deg: float) -> CanonicalGrasp:
     """A rim pinch approached across the rim rather than down the axis: the same TCP and
     closing direction (across the wall), the approach turned by ``deg`` about the closing
     axis. A mug lying on its side has its rim upright; the pinches that come down the axis
-    come in sideways, level with the table, while one turned by 90 deg comes down from
-    above onto the wall beside the opening (one finger inside, one outside), and one turned
-    by 45 deg from above and beyond the opening, the palm clear of the body."""
+    come in sideways, level with the table, while one turned by 45 deg comes from above and
+    beyond the opening, the palm clear of the body (one turned by 90 deg, straight down onto
+    the wall beside the opening, never held in piles: `RIM_ACROSS_DEG`)."""
     turn = np.eye(4)
     turn[:3, :3] = Rotation.from_euler("y", deg, degrees=True).as_matrix()  # the TCP's y: closing
     return CanonicalGrasp("rim_across", grasp.T_obj_tcp @ turn, grasp.width, RIM_ACROSS_PRIOR)

@@ -79,9 +79,12 @@ def test_a_mug_lying_on_its_side_gets_rim_pinches_from_above():
                                             -1, 1)))
         assert min(abs(turn - abs(d)) for d in RIM_ACROSS_DEG) < 1e-6
         assert turned.prior < min(g.prior for g in grasps if g.name != "rim_across")
-    # The rim's own pinches come in level, one turned across the rim comes straight down.
+    # The rim's own pinches come in level; those turned across the rim come from above at
+    # 45 deg, none straight down onto the wall (those never held in piles).
     assert all(abs((lying @ g.T_obj_tcp[:3, 2])[2]) < 0.01 for g in rims)
-    assert min((lying @ g.T_obj_tcp[:3, 2])[2] for g in across) < -np.cos(np.radians(10))
+    downward = [(lying @ g.T_obj_tcp[:3, 2])[2] for g in across]
+    assert min(downward) == pytest.approx(-np.sin(np.radians(45.0)), abs=0.01)
+    assert min(downward) > -np.cos(np.radians(40.0))
 
 
 def test_a_lying_mugs_rim_is_pinched_where_it_is_level():
