@@ -5,10 +5,19 @@ where F is ``frames_per_shard``; each frame is a deterministic function of its
 index (scene seed, camera, lights, noise), so generation resumes by skipping
 shards that are already complete, and a rerun writes the same data. A shard is
 written to a temporary file and renamed: it is either whole or absent.
+
+An object is stored once per mask source: the renderer's mask as it is, and
+(``masks="detector"`` or ``"both"``) the shipped detector's mask of it, trimmed
+for pose as the estimator's caller trims it (`perception.pose_masks.trim_masks`),
+with whatever of a neighbour or the table the detector gave it. Every sample
+carries its frame's table normal (``up``, camera frame), its layout and its mask
+source, so that training can weight tilted objects and the layouts by what they
+are rather than guess it.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import zipfile
 from dataclasses import asdict, dataclass
@@ -17,15 +26,24 @@ from pathlib import Path
 import numpy as np
 
 from perception.preprocess import InvalidObject, prepare_object
+from perception.types import Detection
 from scenes.errors import UserError
 from scenes.files import atomic_write, atomic_write_text, ensure_writable_dir
-from scenes.instance import LYING_CATEGORIES, SYMMETRIC_CATEGORIES, category_id
+from scenes.instance import SYMMETRIC_CATEGORIES, category_id
 from scenes.layout import LayoutError
 from sim.parallel import Parallelism, run_tasks
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 ARRAYS = ("points", "rgb", "pixel_index", "nocs", "R", "t", "size", "category", "symmetric",
-          "handle_visible", "frame", "object_id", "instance_seed")
+          "handle_visible", "frame", "object_id", "instance_seed", "up", "layout",
+          "mask_source")
+LAYOUTS = ("spread", "packed", "pile")
+"""Scene layouts, in the order of the ``layout`` array's codes."""
+MASK_SOURCES = ("renderer", "detector")
+"""Where a sample's mask came from, in the order of the ``mask_source`` array's codes."""
+TILTED_DEG = 30.0
+"""An object whose up axis (canonical y) is more than this from the table's normal is
+tilted: lying, leaning or upturned."""
 
 
 class BadShard(UserError, ValueError):
@@ -59,6 +77,14 @@ class GenConfig:
     quarter packed, a quarter pile)."""
     min_points: int = 64
     """Objects with fewer valid depth pixels (mostly hidden) are left out of the data."""
+    masks: str = "renderer"
+    """Mask sources stored per object: renderer, detector (the shipped detector's masks,
+    trimmed for pose), or both (two samples of each object the detector finds)."""
+    min_score: float = 0.3
+    """Detections scoring less are not stored (what a pick acts on: the same floor)."""
+    min_overlap: float = 0.5
+    """A detection is labelled with the object holding at least this share of its mask;
+    one that no object holds so much of is not stored."""
 
 
 def frame_seed(split: str, frame: int) -> int:
@@ -122,15 +148,53 @@ def shard_frames(config, k: int) -> range:
 
 def render_shard(config: GenConfig, out: str, k: int) -> int:
     """Renders shard ``k`` of ``config`` into ``out`` (atomically); returns its samples."""
+    if config.masks not in ("renderer", "detector", "both"):
+        raise UserError(f"masks must be renderer, detector or both, got {config.masks!r}")
     rows: dict[str, list] = {name: [] for name in ARRAYS}
     samples = 0
+    detector = _shipped_detector() if config.masks != "renderer" else None
     for frame, world, view in iter_frames(config.split, shard_frames(config, k),
                                           config.views_per_scene, config.max_objects,
                                           config.depth_noise, config.textures, config.layout):
-        samples += _collect(rows, world, view, frame, config,
-                            np.random.default_rng(frame_seed(config.split, frame) + 1))
+        rng = np.random.default_rng(frame_seed(config.split, frame) + 1)
+        masks = {} if config.masks == "detector" else \
+            {obj.id: view.mask(obj.id) for obj in world.objects}
+        samples += _collect(rows, world, view, frame, config, masks, "renderer", rng)
+        if detector is not None:
+            samples += _collect(rows, world, view, frame, config,
+                                detector_masks(detector, view, config), "detector", rng)
     _write_shard(shard_path(Path(out), k), rows)
     return samples
+
+
+@functools.cache
+def _shipped_detector():
+    """The shipped detector, loaded once per process (a Ray worker renders many shards)."""
+    from perception.detector import InstanceDetector
+
+    return InstanceDetector.from_checkpoint(None)
+
+
+def detector_masks(detector, view, config: GenConfig) -> dict[int, np.ndarray]:
+    """The detector's masks of one view, trimmed for pose, by the id of the object each one
+    is (the object holding at least ``config.min_overlap`` of the mask; the highest-scoring
+    detection of an object when two find it). The labels read the renderer's instance
+    map, as a pick's scoring does; the masks themselves never do."""
+    from perception.pose_masks import trim_masks
+
+    by_object: dict[int, Detection] = {}
+    for det in detector.detect(view.rgb, view.depth):  # highest score first
+        if det.score < config.min_score:
+            continue
+        ids, counts = np.unique(view.instances[det.mask], return_counts=True)
+        owner = int(ids[counts.argmax()])
+        if owner >= 0 and counts.max() >= config.min_overlap * det.mask.sum() \
+                and owner not in by_object:
+            by_object[owner] = det
+    if not by_object:
+        return {}
+    _, for_pose = trim_masks(list(by_object.values()), view.depth, view.K)
+    return {i: d.mask for i, d in zip(by_object, for_pose, strict=True)}
 
 
 LAYOUT_MIX = (("spread", 0.5), ("packed", 0.25), ("pile", 0.25))
@@ -199,13 +263,17 @@ def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects
                 frame += 1
 
 
-def _collect(rows, world, view, frame: int, config: GenConfig, rng) -> int:
-    """Appends the visible objects of one view; returns how many."""
+def _collect(rows, world, view, frame: int, config: GenConfig, masks: dict[int, np.ndarray],
+             source: str, rng) -> int:
+    """Appends the objects of one view that ``masks`` (object id -> (H, W) bool) show well
+    enough; returns how many."""
     T_cam_world = np.linalg.inv(view.T_world_cam)
+    up = T_cam_world[:3, 2]  # the world's z, the table's normal, in the camera frame
+    layout = LAYOUTS.index(world.layout)
     added = 0
     for obj in world.objects:
-        mask = view.mask(obj.id)
-        if int((mask & (view.depth > 0)).sum()) < config.min_points:
+        mask = masks.get(obj.id)
+        if mask is None or int((mask & (view.depth > 0)).sum()) < config.min_points:
             continue
         try:
             sample = prepare_object(view.rgb, view.depth, view.K, mask, config.n_points,
@@ -222,7 +290,8 @@ def _collect(rows, world, view, frame: int, config: GenConfig, rng) -> int:
                             ("symmetric", obj.category in SYMMETRIC_CATEGORIES),
                             ("handle_visible", view.handle_visible.get(obj.id, False)),
                             ("frame", frame), ("object_id", obj.id),
-                            ("instance_seed", obj.placement.instance_seed)):
+                            ("instance_seed", obj.placement.instance_seed), ("up", up),
+                            ("layout", layout), ("mask_source", MASK_SOURCES.index(source))):
             rows[name].append(value)
         added += 1
     return added
@@ -232,7 +301,8 @@ def _write_shard(path: Path, rows: dict[str, list]) -> None:
     dtypes = {"points": np.float32, "rgb": np.uint8, "pixel_index": np.int32,
               "nocs": np.float16, "R": np.float32, "t": np.float32, "size": np.float32,
               "category": np.int8, "symmetric": bool, "handle_visible": bool, "frame": np.int32,
-              "object_id": np.int16, "instance_seed": np.int64}
+              "object_id": np.int16, "instance_seed": np.int64, "up": np.float32,
+              "layout": np.int8, "mask_source": np.int8}
     arrays = {name: np.asarray(rows[name], dtype=dtypes[name]) for name in ARRAYS}
     atomic_write(path, lambda tmp: savez_fixed(tmp, arrays))
 
@@ -266,6 +336,10 @@ def load_shard(path: str | Path) -> dict[str, np.ndarray]:
     path = Path(path)
     try:
         with np.load(path) as data:
+            missing = [name for name in ARRAYS if name not in data.files]
+            if missing:
+                raise BadShard(f"shard {path} lacks {', '.join(missing)}: it was written by an"
+                               f" older gen-data (format {FORMAT_VERSION - 1}); regenerate it")
             arrays = {name: data[name] for name in ARRAYS}
     except (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError) as err:
         raise BadShard(f"shard {path} is cut off or corrupted ({err}); delete it and rerun"
@@ -286,28 +360,11 @@ def load_split(folder: str | Path) -> dict[str, np.ndarray]:
     return {name: np.concatenate([s[name] for s in shards]) for name in ARRAYS}
 
 
-def lying_mask(arrays: dict[str, np.ndarray]) -> np.ndarray:
-    """(N,) bool: the samples that are bottles or cans lying on their side.
-
-    Shards store poses in the camera frame, not the table's normal. Bowls,
-    mugs, cameras and laptops always stand upright, so their y axis in a frame
-    is that frame's table normal; a bottle or can whose y axis is more than 60
-    deg from it lies down. Frames holding only bottles and cans read as upright.
-    """
-    lying_ids = [category_id(c) for c in LYING_CATEGORIES]
-    may_lie = np.isin(arrays["category"], lying_ids)
+def tilted_mask(arrays: dict[str, np.ndarray], degrees: float = TILTED_DEG) -> np.ndarray:
+    """(N,) bool: the samples whose up axis (canonical y) is more than ``degrees`` from their
+    frame's table normal (``up``): lying, leaning or upturned, whatever the category."""
     y_axes = arrays["R"][:, :, 1]
-    out = np.zeros(len(may_lie), dtype=bool)
-    order = np.argsort(arrays["frame"], kind="stable")
-    frame = arrays["frame"][order]
-    for rows in np.split(order, np.flatnonzero(frame[1:] != frame[:-1]) + 1):
-        upright = rows[~may_lie[rows]]
-        if len(upright) == 0:
-            continue
-        normal = y_axes[upright[0]]
-        lying = rows[may_lie[rows]]
-        out[lying] = np.abs(y_axes[lying] @ normal) < 0.5
-    return out
+    return np.einsum("ni,ni->n", y_axes, arrays["up"]) < np.cos(np.radians(degrees))
 
 
 def read_meta(folder: str | Path) -> dict:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from perception.data import BadShard, load_shard, lying_mask, read_meta
+from perception.data import BadShard, load_shard, read_meta, tilted_mask
 from perception.geometry import canonical_symmetric_rotation, random_rotation
 from scenes.instance import CATEGORIES
 
@@ -39,17 +39,26 @@ class ShardPool:
     """The training samples of one or more gen-data folders in memory, growing as new
     complete shards appear.
 
-    Folders must agree on what a sample is (points and crop size). Under torchrun a process
-    holds the shards whose index is its rank modulo the world size; each folder's shard
-    count must then be a multiple of the world size.
+    Folders must agree on what a sample is (points and crop size). ``weights`` (one per
+    folder, default equal to each folder's sample count) set each folder's share of the
+    draws, whatever its size: the layout mix of a run is a setting, not an accident of how
+    many frames each folder holds. Under torchrun a process holds the shards whose index is
+    its rank modulo the world size; each folder's shard count must then be a multiple of
+    the world size.
     """
 
     FRAME_STRIDE = 100_000_000
     """Frame ids of folder k are offset by k times this: frames of two folders stay apart."""
 
-    def __init__(self, folders: str | Path | list, rank: int = 0, world_size: int = 1):
+    def __init__(self, folders: str | Path | list, rank: int = 0, world_size: int = 1,
+                 weights: list[float] | None = None):
         self.folders = [Path(f) for f in (folders if isinstance(folders, list | tuple)
                                            else [folders])]
+        if weights is not None and (len(weights) != len(self.folders)
+                                    or any(w <= 0 for w in weights)):
+            raise BadShard(f"folder weights must be one positive number per folder"
+                           f" ({len(self.folders)}), got {list(weights)}")
+        self.weights = None if weights is None else [float(w) for w in weights]
         self.meta = read_meta(self.folders[0])
         for folder in self.folders[1:]:
             other = read_meta(folder)
@@ -81,24 +90,45 @@ class ShardPool:
                 if str(path) not in self.loaded:
                     shard = load_shard(path)
                     shard["frame"] = shard["frame"].astype(np.int64) + k * self.FRAME_STRIDE
+                    shard["folder"] = np.full(len(shard["points"]), k, np.int16)
                     new.append(shard)
                     self.loaded.add(str(path))
         if not new:
             return 0
         parts = ([self.arrays] if self.arrays else []) + new
         self.arrays = {k: np.concatenate([p[k] for p in parts]) for k in new[0]}
-        self.lying = lying_mask(self.arrays)
-        self._cumulative = {}  # lying weight -> cumulative sampling weights
+        self.tilted = tilted_mask(self.arrays)
+        self._cumulative = {}  # tilt weight -> cumulative sampling weights
         return sum(len(s["points"]) for s in new)
 
-    def sample(self, n: int, rng: np.random.Generator, lying_weight: float = 1.0) -> np.ndarray:
-        """(n,) sample indices, drawn with replacement; lying bottles and cans weighted."""
-        if lying_weight == 1.0:
+    def sample(self, n: int, rng: np.random.Generator, tilt_weight: float = 1.0) -> np.ndarray:
+        """(n,) sample indices, drawn with replacement: each folder drawn at its weight's
+        share, and within it a tilted sample (`perception.data.tilted_mask`) ``tilt_weight``
+        times as often as an upright one."""
+        if tilt_weight == 1.0 and self.weights is None:
             return rng.integers(0, len(self), n)
-        if lying_weight not in self._cumulative:  # once per pool, not per step
-            self._cumulative[lying_weight] = np.cumsum(np.where(self.lying, lying_weight, 1.0))
-        cumulative = self._cumulative[lying_weight]
+        if tilt_weight not in self._cumulative:  # once per pool, not per step
+            weight = np.where(self.tilted, tilt_weight, 1.0)
+            if self.weights is not None:
+                folder = self.arrays["folder"]
+                per_folder = np.bincount(folder, weight, minlength=len(self.folders))
+                share = np.asarray(self.weights) / np.where(per_folder > 0, per_folder, 1)
+                weight = weight * share[folder]
+            self._cumulative[tilt_weight] = np.cumsum(weight)
+        cumulative = self._cumulative[tilt_weight]
         return np.searchsorted(cumulative, rng.random(n) * cumulative[-1], side="right")
+
+    def shares(self, key: str) -> dict[int, float]:
+        """The expected share of draws (at tilt weight 1) by the value of array ``key``
+        (``layout``, ``mask_source``, ``folder``): what a run is fed."""
+        weight = np.ones(len(self))
+        if self.weights is not None:
+            folder = self.arrays["folder"]
+            per_folder = np.bincount(folder, minlength=len(self.folders))
+            weight = (np.asarray(self.weights) / np.maximum(per_folder, 1))[folder]
+        values = self.arrays[key]
+        return {int(v): float(weight[values == v].sum() / weight.sum())
+                for v in np.unique(values)}
 
     def __len__(self) -> int:
         return len(self.arrays["points"])

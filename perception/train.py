@@ -66,9 +66,9 @@ class TrainConfig:
     """Steps from the lower to the upper bound."""
     augmentation: AugmentConfig = field(default_factory=AugmentConfig)
     """How each batch is rotated, shifted, scaled and jittered."""
-    lying_weight: float = 1.0
-    """Sampling weight of bottles and cans lying on their side, relative to the rest
-    (8 % of the samples; at weight 1 a 7k-step run never learned them)."""
+    tilt_weight: float = 1.0
+    """Sampling weight of tilted objects (up axis over 30 deg from the table's normal:
+    lying, leaning, upturned), relative to the rest."""
     seed: int = 0
     """Seeds sampling, augmentation and initialisation."""
     threads: int = 2
@@ -227,7 +227,7 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
     try:
         while group.all_agree(elapsed < budget_s
                               and (config.max_steps is None or step < config.max_steps)):
-            index = pool.sample(per_rank, rng, config.lying_weight)
+            index = pool.sample(per_rank, rng, config.tilt_weight)
             batch = augment(make_batch(pool.arrays, index, mc.n_points, rng), config.augmentation,
                             generator)
             batch = {k: v.to(device) for k, v in batch.items()}

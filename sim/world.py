@@ -131,6 +131,8 @@ class World:
         self.has_robot = config.robot
         self.arm_qpos_adr = arm_qpos_addresses(model) if config.robot else np.zeros(0, int)
         self.finger_qpos_adr = finger_qpos_addresses(model) if config.robot else np.zeros(0, int)
+        self.layout: str | None = None
+        """The layout the placements were drawn from (`from_layout`); None otherwise."""
 
     # -- construction -----------------------------------------------------------------
     @classmethod
@@ -181,9 +183,12 @@ class World:
             placements = sample_layout(seed, n_objects, categories, split, layout=layout,
                                        retry=retry)
             try:
-                return cls.build(placements, config)
+                world = cls.build(placements, config)
             except PileError as err:
                 reason = err
+                continue
+            world.layout = layout
+            return world
         raise PileError(f"{reason} (and {retries} other draws of seed {seed} failed too);"
                         " try another --seed or fewer objects")
 

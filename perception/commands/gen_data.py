@@ -35,6 +35,9 @@ class GenData(WorldFlags, ParallelFlags):
     pile)."""
     max_objects: int = 6
     """Scenes hold 1 to this many objects (at most 12)."""
+    masks: Literal["renderer", "detector", "both"] = "renderer"
+    """Pose samples only: the masks each object is stored with: the renderer's, the shipped
+    detector's trimmed for pose (as `pick` feeds the estimator), or both (two samples)."""
     first_frame: int = 0
     """Detector frames only: index of the first frame (new scenes for a folder that adds to
     another: start it past that one's --frames)."""
@@ -66,7 +69,8 @@ class GenData(WorldFlags, ParallelFlags):
         config = GenConfig(split=self.split, frames=self.frames,
                            views_per_scene=self.views_per_scene, crop_size=self.crop_size,
                            depth_noise=self.depth_noise, textures=self.textures,
-                           layout=self.layout, max_objects=self.max_objects)
+                           layout=self.layout, max_objects=self.max_objects,
+                           masks=self.masks)
         shards = generate(config, self.out, parallelism=parallelism)
         print(f"{len(shards)} shards of {self.split} data in {self.out}"
               f" ({time.perf_counter() - start:.0f} s)")

@@ -43,8 +43,8 @@ class Train:
     """Highest cyclical learning rate (paper: 5e-4; the lowest is 2e-5)."""
     val_every: int = 500
     """Steps between validations on --val."""
-    lying_weight: float = 1.0
-    """Sampling weight of bottles and cans lying on their side, relative to the rest."""
+    tilt_weight: float = 1.0
+    """Sampling weight of tilted objects (lying, leaning, upturned), relative to the rest."""
     init: Path | None = None
     """Start a new run from this checkpoint's weights (e.g. perception/checkpoints/cpu);
     the optimizer starts afresh. Unused when RUN already holds a run."""
@@ -67,7 +67,7 @@ class Train:
         config = TrainConfig(preset=self.preset, hours=self.hours, max_steps=self.max_steps,
                              batch_size=self.batch_size, seed=self.seed, threads=self.threads,
                              lr_half_cycle=self.lr_half_cycle, lr_max=self.lr_max,
-                             val_every=self.val_every, lying_weight=self.lying_weight,
+                             val_every=self.val_every, tilt_weight=self.tilt_weight,
                              device=self.device, precision=self.precision)
         last = train(config, list(self.data), self.out, self.val, loss_config=LossConfig(
             w_sep=self.w_sep, chamfer=self.chamfer), command="inkl-grasp " + " ".join(sys.argv[1:]),

@@ -8,10 +8,10 @@ from perception.data import BadShard, GenConfig, generate
 from perception.samples import ShardPool, training_target_rotation
 
 
-def test_lying_samples_are_drawn_by_their_weight(tiny_data):
+def test_tilted_samples_are_drawn_by_their_weight(tiny_data):
     pool = ShardPool(tiny_data)
-    pool.lying = np.arange(len(pool)) == 0
-    draws = pool.sample(4000, np.random.default_rng(0), lying_weight=9.0)
+    pool.tilted = np.arange(len(pool)) == 0
+    draws = pool.sample(4000, np.random.default_rng(0), tilt_weight=9.0)
     expected = 9.0 / (9.0 + len(pool) - 1)
     assert abs(np.mean(draws == 0) - expected) < 0.25 * expected
 
@@ -48,9 +48,23 @@ def test_two_folders_pool_their_samples_and_keep_their_frames_apart(tiny_data, t
     assert len(both) == 2 * len(one)
     frames = both.arrays["frame"]
     assert len(np.intersect1d(frames[:len(one)], frames[len(one):])) == 0
-    np.testing.assert_array_equal(both.lying[:len(one)], one.lying)
+    np.testing.assert_array_equal(both.tilted[:len(one)], one.tilted)
     other = tmp_path / "other"
     generate(GenConfig(split="val", frames=3, views_per_scene=3, frames_per_shard=3,
                        n_points=128, crop_size=32), other, progress=False)
     with pytest.raises(BadShard, match="has n_points 128"):
         ShardPool([tiny_data, other])
+
+
+def test_folder_weights_set_each_folders_share_of_the_draws(tmp_path):
+    from perception.samples import ShardPool
+    from tests.perception.conftest import render_tiny_data
+
+    small = render_tiny_data(tmp_path / "small", 3, 3, 3)
+    large = render_tiny_data(tmp_path / "large", 6, 3, 3)
+    pool = ShardPool([small, large], weights=[3.0, 1.0])
+    draws = pool.arrays["folder"][pool.sample(20000, np.random.default_rng(0))]
+    assert abs((draws == 0).mean() - 0.75) < 0.02
+    assert pool.shares("folder") == pytest.approx({0: 0.75, 1: 0.25})
+    with pytest.raises(BadShard, match="one positive number per folder"):
+        ShardPool([small, large], weights=[1.0])

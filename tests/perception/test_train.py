@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from perception.checkpoint import BadCheckpoint, load_checkpoint
-from perception.data import BadShard, GenConfig, generate, load_shard, load_split, lying_mask
+from perception.data import BadShard, GenConfig, generate, load_shard, load_split, tilted_mask
 from perception.samples import make_batch
 from perception.train import TrainConfig, train
 
@@ -105,21 +105,49 @@ def test_bad_checkpoints_are_reported(tiny_config, tmp_path):
         load_checkpoint(folder)
 
 
-def test_lying_bottles_and_cans_are_told_by_the_upright_objects_of_their_frame():
+def test_tilted_objects_are_told_by_their_frames_table_normal_whatever_the_category():
     from scipy.spatial.transform import Rotation
 
+    camera = Rotation.from_euler("x", 120, degrees=True).as_matrix()  # looks down at the table
+    up = camera @ np.array([0.0, 1.0, 0.0])  # an upright object's y axis, camera frame
+    lie = Rotation.from_euler("x", 90, degrees=True).as_matrix()
+    lean = Rotation.from_euler("z", 40, degrees=True).as_matrix()
+    turn = Rotation.from_euler("y", 70, degrees=True).as_matrix()  # heading: still upright
+    flip = Rotation.from_euler("x", 180, degrees=True).as_matrix()
+    rotations = [camera @ turn, camera @ lie, camera @ turn @ lean, camera @ flip,
+                 camera @ Rotation.from_euler("z", 20, degrees=True).as_matrix()]
+    arrays = {"R": np.stack(rotations).astype(np.float32),
+              "up": np.tile(up, (len(rotations), 1)).astype(np.float32)}
+    # Upright at any heading, lying, leaning 40 deg, upturned, leaning 20 deg (within 30).
+    assert tilted_mask(arrays).tolist() == [False, True, True, True, False]
+
+
+def test_samples_carry_their_layout_mask_source_and_table_normal(tiny_data):
+    data = load_split(tiny_data)
+    assert set(data["layout"].tolist()) == {0} and set(data["mask_source"].tolist()) == {0}
+    assert np.allclose(np.linalg.norm(data["up"], axis=1), 1, atol=1e-5)
+    # Spread scenes tilt nothing but the bottles and cans laid on their side.
     from scenes.instance import category_id
 
-    camera = Rotation.from_euler("x", 120, degrees=True).as_matrix()  # looks down at the table
-    lie = Rotation.from_euler("x", 90, degrees=True).as_matrix()
-    turn = Rotation.from_euler("y", 40, degrees=True).as_matrix()  # heading: still upright
-    rows = [("mug", 0, camera @ turn), ("bottle", 0, camera), ("can", 0, camera @ lie),
-            ("bottle", 0, camera @ turn @ lie), ("bottle", 1, camera @ lie)]
-    arrays = {"category": np.array([category_id(c) for c, _, _ in rows], np.int8),
-              "frame": np.array([f for _, f, _ in rows], np.int32),
-              "R": np.stack([R for _, _, R in rows]).astype(np.float32)}
-    # Frame 1 holds a bottle alone: no upright reference, read as upright.
-    assert lying_mask(arrays).tolist() == [False, False, True, True, False]
+    tilted = tilted_mask(data)
+    assert np.isin(data["category"][tilted], [category_id("bottle"), category_id("can")]).all()
+
+
+def test_detector_masks_are_stored_beside_the_renderers_with_the_same_labels(tmp_path):
+    generate(GenConfig(split="val", frames=2, views_per_scene=2, frames_per_shard=2,
+                       n_points=256, crop_size=32, layout="pile", max_objects=5,
+                       masks="both"), tmp_path, progress=False)
+    data = load_split(tmp_path)
+    assert data["layout"].tolist() == [2] * len(data["layout"])
+    renderer, detector = (data["mask_source"] == 0), (data["mask_source"] == 1)
+    assert renderer.sum() >= 3 and detector.sum() >= 2
+    # A detector sample is an object the renderer's masks show too, with its pose.
+    key = {(int(f), int(o)): i for i, (f, o) in
+           enumerate(zip(data["frame"], data["object_id"], strict=True)) if renderer[i]}
+    for i in np.flatnonzero(detector):
+        twin = key[(int(data["frame"][i]), int(data["object_id"][i]))]
+        assert np.array_equal(data["R"][i], data["R"][twin])
+        assert np.array_equal(data["t"][i], data["t"][twin])
 
 
 def test_sigterm_stops_a_background_run_with_a_checkpoint(tiny_data, tmp_path):
