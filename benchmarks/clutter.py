@@ -50,7 +50,7 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
     (a str) when the scene cannot be built (a pile that never settles)."""
     from grasping.episode import Episode
     from grasping.perceive import OracleEstimator
-    from perception.estimators import shared_estimator
+    from perception.estimation.registry import shared_estimator
     from scenes.layout import LayoutError
     from sim.world import World
 

@@ -5,14 +5,14 @@
 
 Frames are rendered as `eval-pose` renders them (test-split instances and
 scenes, random viewpoints, textured, the sensor on), 640 x 480. Mask AP is
-COCO's (`perception.mask_ap`, pycocotools) at IoU 0.50 and 0.75; objects
+COCO's (`perception.metrics.mask_ap`, pycocotools) at IoU 0.50 and 0.75; objects
 with fewer than 32 visible pixels are ignored (COCO's crowd rule). Category
 accuracy: the share of detections matched to an object (mask IoU >= 0.5)
 that name its category. Time: `InstanceDetector.detect` on one frame with
 2 torch threads (network and grouping), median and mean; ``--no-mirror``
 measures the network's one pass, without its mirror image's average;
 ``--no-classifier`` names categories by the pixels' votes alone where the
-checkpoint folder holds a crop classifier (`perception.category_net`);
+checkpoint folder holds a crop classifier (`perception.detector.category_net`);
 ``--vote-weight`` replaces the weight of the votes beside the classifier that the
 checkpoint holds, and ``--split val`` measures on val-split frames, where such a
 choice is made (the test split's frames are for the numbers reported).
@@ -41,8 +41,8 @@ def measure(layout: str, max_objects: int, frames: int, detector, sensor: bool =
     ``split``."""
     from tqdm import tqdm
 
-    from perception.data import iter_frames
-    from perception.mask_ap import MaskAPAccumulator
+    from perception.metrics.mask_ap import MaskAPAccumulator
+    from perception.shards import iter_frames
 
     acc, times = MaskAPAccumulator(), []
     views = iter_frames(split, range(frames), max_objects=max_objects, sensor=sensor,
@@ -97,7 +97,7 @@ def main() -> None:
                          f" {args.vote_weight}")
     import torch
 
-    from perception.detector import InstanceDetector
+    from perception.detector.instances import InstanceDetector
 
     torch.set_num_threads(args.threads)
     detector = InstanceDetector.from_checkpoint(args.detector, mirror=not args.no_mirror,

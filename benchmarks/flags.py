@@ -53,7 +53,7 @@ def episode_detector(masks: str, estimator_name: str):
     None for renderer masks and for the oracle (ground-truth poses need no masks)."""
     if masks == "renderer" or estimator_name == "oracle":
         return None
-    from perception.estimators import shared_detector
+    from perception.estimation.registry import shared_detector
 
     return shared_detector()
 

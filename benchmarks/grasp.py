@@ -38,7 +38,7 @@ def run_scene(seed: int, n_objects: int, categories, estimator_name: str,
     """One scene, every object picked once: (results, simulated s, wall s). A Ray task."""
     from grasping.episode import Episode
     from grasping.perceive import OracleEstimator
-    from perception.estimators import shared_estimator
+    from perception.estimation.registry import shared_estimator
     from scenes.layout import sample_layout
     from sim.world import World
 

@@ -24,7 +24,7 @@ from sim.parallel import Parallelism, run_tasks  # noqa: E402
 
 
 def _gen(frames: int, parallelism: Parallelism, out: Path) -> float:
-    from perception.data import GenConfig, generate
+    from perception.training.data import GenConfig, generate
 
     start = time.perf_counter()
     generate(GenConfig(split="val", frames=frames, frames_per_shard=8), out, progress=False,

@@ -30,7 +30,7 @@ def _child(preset: str, mode: str, precision: str) -> dict:
 
     from perception import build_model, count_parameters
     from perception.devices import autocast
-    from perception.losses import inkl_losses
+    from perception.pose.losses import inkl_losses
 
     cpu = torch.device("cpu")
 
@@ -85,7 +85,7 @@ def _scan_speed() -> dict:
     """The hand-written-backward scan against autograd through the reference loop."""
     import torch
 
-    from perception.selective_scan import selective_scan, selective_scan_reference
+    from perception.pose.selective_scan import selective_scan, selective_scan_reference
 
     torch.set_num_threads(2)
     b, L, d, n = 32, 64, 256, 16

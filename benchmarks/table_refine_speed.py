@@ -26,9 +26,9 @@ def main() -> None:
     args = parser.parse_args()
     import torch
 
-    from perception.data import iter_frames
-    from perception.estimator import PoseEstimator
-    from perception.evaluate import frame_detections
+    from perception.estimation.estimator import PoseEstimator
+    from perception.estimation.evaluate import frame_detections
+    from perception.shards import iter_frames
 
     torch.set_num_threads(args.threads)
     estimator = PoseEstimator.from_checkpoint(None)

@@ -6,7 +6,7 @@ The NOCS metrics forgive a symmetric object's turn about its axis, so this
 asks only whether the axis itself is found: the angle between the estimated
 and the true y axis (sign-free for the y-symmetric categories), per category,
 for the samples tilted from their frame's table normal
-(`perception.data.tilted_mask`) and for the upright ones of the same folder.
+(`perception.training.data.tilted_mask`) and for the upright ones of the same folder.
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ import argparse
 import numpy as np
 import torch
 
-from perception.checkpoint import load_checkpoint
-from perception.data import load_split, tilted_mask
-from perception.estimator import SHIPPED_CHECKPOINT
-from perception.samples import make_batch
+from perception.estimation.estimator import SHIPPED_CHECKPOINT
+from perception.pose.checkpoint import load_checkpoint
+from perception.training.data import load_split, tilted_mask
+from perception.training.samples import make_batch
 from scenes.instance import CATEGORIES
 
 

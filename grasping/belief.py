@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception.metrics import box_corners
+from perception.metrics.nocs import box_corners
 
 ON_TOP_M = 0.02
 """An object whose lowest seen point and estimated box bottom are both this far above the

@@ -1,6 +1,6 @@
 """Which detections are objects to pick, and which simulated object each one is.
 
-The detector (`perception.detector`) sees the whole image: the robot, the
+The detector (`perception.detector.instances`) sees the whole image: the robot, the
 floor and objects already picked and parked beside the table may all come
 out as detections, and the detector reports every candidate with its score
 (mask AP needs the unlikely ones too). A detection is kept when it scores at
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from perception.preprocess import masked_points
+from perception.pose.preprocess import masked_points
 from perception.types import Detection
 from scenes.layout import PickArea
 

@@ -83,7 +83,7 @@ class Episode:
     def __init__(self, world: World, estimator, config: EpisodeConfig = EpisodeConfig(),
                  record_video: bool = False, on_tick=None, on_plan=None,
                  sensor: SensorModel | None = SensorModel(), seed: int = 0, detector=None):
-        """``detector``: an `perception.detector.InstanceDetector` whose detections the
+        """``detector``: an `perception.detector.instances.InstanceDetector` whose detections the
         estimator works from; None takes the renderer's masks (labelled so in reports)."""
         self.world, self.estimator, self.config = world, estimator, config
         self.detector = detector

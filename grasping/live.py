@@ -28,7 +28,7 @@ import viser
 from grasping.episode import Episode
 from grasping.perceive import OracleEstimator
 from grasping.planner import candidate_grasps
-from perception.estimators import load_estimator
+from perception.estimation.registry import load_estimator
 from scenes.instance import parse_categories
 from scenes.layout import LAYOUTS, MAX_OBJECTS
 from sim.preview import colourise_depth, colourise_instances, draw_labelled_masks
@@ -205,7 +205,7 @@ class LiveApp:
     def _detector(self):
         if self.masks_in.value == "renderer":
             return None
-        from perception.estimators import shared_detector
+        from perception.estimation.registry import shared_detector
 
         return shared_detector(self.config.detector)
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from grasping.belief import ObjectBelief
 from grasping.detections import assign_detections, unclaimed_points
-from perception.pose_masks import trim_masks
+from perception.estimation.masks import trim_masks
 from perception.types import Detection
 from sim.render import Frame
 from sim.world import World
@@ -66,7 +66,7 @@ class OracleEstimator:
 def object_points(frame: Frame, object_id: int, mask: np.ndarray | None = None
                    ) -> np.ndarray:
     """World points of an object's mask (``mask``, or the renderer's for ``object_id``)."""
-    from perception.preprocess import masked_points
+    from perception.pose.preprocess import masked_points
 
     cam = masked_points(frame.depth, frame.K, frame.mask(object_id) if mask is None else mask)
     return cam @ frame.T_world_cam[:3, :3].T + frame.T_world_cam[:3, 3]
@@ -113,8 +113,8 @@ def perceive_frame(frame: Frame, world: World, estimator, detector=None,
     """Beliefs about the objects of ``world`` not in ``parked``, from one ``frame``.
 
     Args:
-        estimator: a pose estimator (`perception.estimators`), or an `OracleEstimator`.
-        detector: an `perception.detector.InstanceDetector`; None takes the renderer's
+        estimator: a pose estimator (`perception.estimation.registry`), or an `OracleEstimator`.
+        detector: an `perception.detector.instances.InstanceDetector`; None takes the renderer's
             masks (labelled so in the summary).
     """
     ids = [o.id for o in world.objects

@@ -1,7 +1,7 @@
 """INKL-Pose category-level 6D pose and size estimation, in pure PyTorch."""
 
-from perception.config import PRESETS, EncoderConfig, LossConfig, ModelConfig, preset
-from perception.model import INKLPose, build_model, count_parameters
+from perception.pose.config import PRESETS, EncoderConfig, LossConfig, ModelConfig, preset
+from perception.pose.model import INKLPose, build_model, count_parameters
 
 __all__ = ["PRESETS", "EncoderConfig", "LossConfig", "ModelConfig", "INKLPose", "build_model",
            "count_parameters", "preset"]

@@ -36,7 +36,7 @@ class Pick(SceneArgs, MaskFlags):
         from grasping.episode import Episode
         from grasping.perceive import OracleEstimator
         from grasping.report import EpisodeReport
-        from perception.estimators import load_estimator
+        from perception.estimation.registry import load_estimator
         from scenes.files import (
             atomic_write,
             atomic_write_text,

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from perception.config import Device, Precision
+from perception.pose.config import Device, Precision
 from scenes.errors import UserError
 
 
@@ -42,7 +42,7 @@ class Estimate:
     def run(self) -> None:
         import json
 
-        from perception.estimators import load_estimator
+        from perception.estimation.registry import load_estimator
         from perception.frames import read_frame_folder
         from scenes.files import atomic_write_text, check_writable_file, ensure_writable_dir
 
@@ -58,7 +58,7 @@ class Estimate:
             objects = frame.objects
             detections = frame.detections()
         else:
-            from perception.pose_masks import masks_for_pose
+            from perception.estimation.masks import masks_for_pose
 
             objects, detections = _detected_objects(frame, self.detector)
             if not detections:
@@ -94,7 +94,7 @@ def _detected_objects(frame, checkpoint) -> tuple[list[dict], list]:
     object covers at least half the mask; else ``id`` None)."""
     import numpy as np
 
-    from perception.estimators import shared_detector
+    from perception.estimation.registry import shared_detector
 
     detections = shared_detector(str(checkpoint) if checkpoint else None).detect(
         frame.rgb, frame.depth)

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Literal
 
 from perception.commands.masks import MaskFlags
-from perception.config import Device, Precision
+from perception.pose.config import Device, Precision
 from scenes.errors import UserError
 from scenes.splits import Split
 from sim.commands.scene import ParallelFlags, WorldFlags
@@ -41,8 +41,8 @@ class EvalPose(WorldFlags, ParallelFlags, MaskFlags):
     def run(self) -> None:
         import json
 
-        from perception.estimators import EstimatorSpec
-        from perception.evaluate import evaluate, report
+        from perception.estimation.evaluate import evaluate, report
+        from perception.estimation.registry import EstimatorSpec
         from scenes.files import atomic_write_text, check_writable_file
 
         if self.frames < 1:

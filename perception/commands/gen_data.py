@@ -43,7 +43,7 @@ class GenData(WorldFlags, ParallelFlags):
     another: start it past that one's --frames)."""
 
     def run(self) -> None:
-        from perception.data import GenConfig, generate
+        from perception.training.data import GenConfig, generate
 
         if self.frames < 1:
             raise UserError(f"--frames must be at least 1, got {self.frames}")
@@ -55,7 +55,7 @@ class GenData(WorldFlags, ParallelFlags):
         parallelism = self.parallelism()  # checks --workers before anything is written
         start = time.perf_counter()
         if self.target == "detector":
-            from perception.detector_data import DetectorDataConfig, generate_detector_frames
+            from perception.detector.data import DetectorDataConfig, generate_detector_frames
 
             config = DetectorDataConfig(
                 split=self.split, frames=self.frames, views_per_scene=self.views_per_scene,

@@ -19,9 +19,10 @@ class MaskFlags:
     """Detector checkpoint folder (default: the shipped one)."""
 
     def load_detector(self):
-        """The `perception.detector.InstanceDetector` to use, or None for renderer masks."""
+        """The `perception.detector.instances.InstanceDetector` to use, or None for renderer
+        masks."""
         if self.masks == "renderer":
             return None
-        from perception.estimators import shared_detector
+        from perception.estimation.registry import shared_detector
 
         return shared_detector(str(self.detector) if self.detector else None)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from perception.config import Device, Precision
+from perception.pose.config import Device, Precision
 from scenes.errors import UserError
 
 
@@ -36,7 +36,7 @@ class Train:
     threads: int = 2
     """torch CPU threads (1 while another job, e.g. gen-data, uses the other core)."""
     w_sep: float = 10.0
-    """Weight of the separation loss (paper: 10; see perception/losses.py on units)."""
+    """Weight of the separation loss (paper: 10; see perception/pose/losses.py on units)."""
     lr_half_cycle: int = 2000
     """Steps from the lowest to the highest cyclical learning rate."""
     lr_max: float = 5e-4
@@ -57,8 +57,8 @@ class Train:
 
     def run(self) -> None:
         preload_tcmalloc()
-        from perception.config import LossConfig
-        from perception.train import TrainConfig, train
+        from perception.pose.config import LossConfig
+        from perception.training.train import TrainConfig, train
 
         for folder in [*self.data] + ([self.val] if self.val else []):
             if not (folder / "meta.json").is_file():

@@ -11,7 +11,7 @@ from scenes.errors import UserError
 @dataclass
 class TrainCategory:
     """Train the crop classifier that names each detection's category a second time
-    (`perception.category_net`) on `gen-data --target detector` frames (resumes when RUN
+    (`perception.detector.category_net`) on `gen-data --target detector` frames (resumes when RUN
     holds a run). Copy RUN/last/category.* into a detector checkpoint folder to use it."""
 
     data: tuple[Path, ...]
@@ -47,10 +47,10 @@ class TrainCategory:
     own): a run's last/ or a detector checkpoint folder that holds one."""
 
     def run(self) -> None:
-        from perception.category_train import CategoryTrainConfig, train_category
-        from perception.detector import SHIPPED_DETECTOR, load_detector_checkpoint
-        from perception.detector_data import load_detector_shard
-        from perception.detector_train import check_distinct_frames
+        from perception.detector.category_train import CategoryTrainConfig, train_category
+        from perception.detector.data import load_detector_shard
+        from perception.detector.instances import SHIPPED_DETECTOR, load_detector_checkpoint
+        from perception.detector.train import check_distinct_frames
         from scenes.files import ensure_writable_dir
 
         for name, value in (("--epochs", self.epochs), ("--batch-size", self.batch_size),
@@ -68,7 +68,7 @@ class TrainCategory:
         detector = self.detector if self.detector is not None else SHIPPED_DETECTOR
         load_detector_checkpoint(detector)
         if self.init is not None:
-            from perception.category_net import load_category_checkpoint
+            from perception.detector.category_net import load_category_checkpoint
 
             load_category_checkpoint(self.init)
         check_distinct_frames(self.data)

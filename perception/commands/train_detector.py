@@ -38,8 +38,8 @@ class TrainDetector:
     """Detector checkpoint folder a new run starts from (fine-tuning, a schedule of its own)."""
 
     def run(self) -> None:
-        from perception.detector_data import load_detector_shard
-        from perception.detector_train import (
+        from perception.detector.data import load_detector_shard
+        from perception.detector.train import (
             DetectorTrainConfig,
             check_distinct_frames,
             train_detector,
@@ -60,7 +60,7 @@ class TrainDetector:
                                     " `inkl-grasp gen-data --target detector --out`")
                 load_detector_shard(shards[0])
         if self.init is not None:
-            from perception.detector import load_detector_checkpoint
+            from perception.detector.instances import load_detector_checkpoint
 
             load_detector_checkpoint(self.init)
         check_distinct_frames(self.data)

@@ -106,7 +106,7 @@ class FarDetector:
 @pytest.mark.parametrize("detector, rejected", [(BlindDetector(), []),
                                                 (FarDetector(), ["off_table"])])
 def test_a_detector_that_finds_no_object_ends_the_round_with_the_reason(detector, rejected):
-    from perception.baseline import GeometricBaseline
+    from perception.estimation.baseline import GeometricBaseline
 
     world = World.from_layout(1, 2, config=WorldConfig(look_seed=1))
     episode = Episode(world, GeometricBaseline(), seed=1, detector=detector)
@@ -123,7 +123,7 @@ def test_a_detector_that_finds_no_object_ends_the_round_with_the_reason(detector
 
 def test_objects_the_detector_missed_are_left_for_the_planner_to_keep_clear_of():
     from grasping.episode import UNCLAIMED_ID
-    from perception.baseline import GeometricBaseline
+    from perception.estimation.baseline import GeometricBaseline
 
     world = World.from_layout(1, 2, config=WorldConfig(look_seed=1))
     for detector, missed in ((BlindDetector(), True), (None, False)):  # None: renderer masks

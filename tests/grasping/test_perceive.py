@@ -45,7 +45,7 @@ class RefiningEstimator(FixedEstimator):
     """A fixed estimate that the table refinement took or left, as ``refinement`` says."""
 
     def __init__(self, refinement: str, enabled: bool = True):
-        from perception.table_refine import TableRefineConfig
+        from perception.table.refine import TableRefineConfig
 
         self.refinement, self.table = refinement, TableRefineConfig(enabled=enabled)
 

@@ -10,7 +10,7 @@ import pytest
 
 from grasping.episode import Episode
 from grasping.perceive import OracleEstimator
-from perception.estimators import load_estimator, shared_detector
+from perception.estimation.registry import load_estimator, shared_detector
 from scenes.instance import CATEGORIES
 from scenes.layout import sample_layout
 from sim.world import World, WorldConfig

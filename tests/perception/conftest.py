@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from perception.config import EncoderConfig, ModelConfig
+from perception.pose.config import EncoderConfig, ModelConfig
 
 
 def tiny_model_config() -> ModelConfig:
@@ -30,7 +30,7 @@ def fake_inputs(config: ModelConfig, batch: int = 3, seed: int = 0):
 def render_tiny_data(out, frames: int, views_per_scene: int, frames_per_shard: int):
     """``frames`` rendered val frames in shards of ``frames_per_shard`` (256 points, 32 px
     crops) under ``out``."""
-    from perception.data import GenConfig, generate
+    from perception.training.data import GenConfig, generate
 
     generate(GenConfig(split="val", frames=frames, views_per_scene=views_per_scene,
                        frames_per_shard=frames_per_shard, n_points=256, crop_size=32),
@@ -47,7 +47,7 @@ def tiny_data(tmp_path_factory):
 @pytest.fixture(scope="session")
 def detector_frames(tmp_path_factory):
     """Six detector frames (val split, mixed layouts, up to 5 objects) in two shards."""
-    from perception.detector_data import DetectorDataConfig, generate_detector_frames
+    from perception.detector.data import DetectorDataConfig, generate_detector_frames
 
     out = tmp_path_factory.mktemp("detector_frames")
     generate_detector_frames(DetectorDataConfig(split="val", frames=6, views_per_scene=3,

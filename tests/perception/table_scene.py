@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from perception.table import TablePlane
+from perception.table.plane import TablePlane
 
 # A camera 0.6 m from a table it looks down on at 40 deg (OpenCV frame: y down, z forward).
 UP = np.array([0.0, -np.cos(np.radians(40)), -np.sin(np.radians(40))])

@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from perception.data import BadShard
 from perception.devices import DeviceError, autocast, resolve_device
-from perception.samples import ShardPool
-from perception.train import TrainConfig, train
+from perception.shards import BadShard
+from perception.training.samples import ShardPool
+from perception.training.train import TrainConfig, train
 from tests.perception.conftest import render_tiny_data
 
 ROOT = Path(__file__).parents[2]
@@ -50,7 +50,7 @@ def test_shards_are_split_by_rank_and_must_split_evenly(four_shards):
 
 SCRIPT = """
 import sys
-from perception.train import TrainConfig, train
+from perception.training.train import TrainConfig, train
 from tests.perception.conftest import tiny_model_config
 train(TrainConfig(batch_size=8, max_steps=int(sys.argv[3]), log_every=2, val_every=10**9,
                   checkpoint_minutes=1e9, threads=1, device="cpu"), sys.argv[1], sys.argv[2],
@@ -75,7 +75,7 @@ def _child_error(stderr: str) -> str:
 
 
 def test_two_gloo_processes_train_to_identical_weights(four_shards, tmp_path):
-    from perception.checkpoint import load_checkpoint
+    from perception.pose.checkpoint import load_checkpoint
 
     run = tmp_path / "ddp"
     done = _torchrun(2, four_shards, run, 6, tmp_path)

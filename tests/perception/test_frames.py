@@ -76,7 +76,7 @@ def test_a_camera_size_that_disagrees_with_the_images_is_refused(copy):
 
 
 def test_the_estimator_refuses_what_the_checks_refuse(frame):
-    from perception.estimators import load_estimator
+    from perception.estimation.registry import load_estimator
 
     f = read_frame_folder(frame)
     estimator = load_estimator("inkl-pose")

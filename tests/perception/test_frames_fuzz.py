@@ -266,7 +266,7 @@ def arrays(good_frame):
 
 @pytest.fixture(scope="module")
 def estimator():
-    from perception.estimators import load_estimator
+    from perception.estimation.registry import load_estimator
 
     return load_estimator("inkl-pose")
 

@@ -18,8 +18,8 @@ def square_or_die(x: int, marker: str) -> int:
 
 @pytest.mark.slow
 def test_two_workers_evaluate_as_one_process_does():
-    from perception.estimators import EstimatorSpec
-    from perception.evaluate import evaluate
+    from perception.estimation.evaluate import evaluate
+    from perception.estimation.registry import EstimatorSpec
 
     spec = EstimatorSpec("inkl-pose")
     serial = evaluate(spec, frames=30, split="val", progress=False)
@@ -64,7 +64,7 @@ def test_bad_flags_are_one_line_errors(monkeypatch):
 
 @pytest.mark.slow
 def test_gen_data_on_two_workers_writes_the_serial_run_s_bytes(tmp_path):
-    from perception.data import GenConfig, generate
+    from perception.training.data import GenConfig, generate
 
     config = GenConfig(split="val", frames=8, views_per_scene=2, frames_per_shard=2,
                        n_points=128, crop_size=32)

@@ -1,8 +1,8 @@
 import json
 
 from grasping.cli import main
-from perception.category_net import load_category_checkpoint
-from perception.category_train import VOTE_WEIGHTS
+from perception.detector.category_net import load_category_checkpoint
+from perception.detector.category_train import VOTE_WEIGHTS
 
 
 def test_train_category_writes_a_checkpoint_a_detector_can_load(detector_frames, tmp_path):
@@ -21,7 +21,7 @@ def test_train_category_writes_a_checkpoint_a_detector_can_load(detector_frames,
 def test_a_run_with_init_starts_from_that_classifier(detector_frames, tmp_path):
     import torch
 
-    from perception.detector import SHIPPED_DETECTOR
+    from perception.detector.instances import SHIPPED_DETECTOR
 
     run = tmp_path / "tuned"
     # At a vanishing rate one epoch leaves the weights where they started.

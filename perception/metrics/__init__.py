@@ -1,0 +1,1 @@
+"""How estimates and masks are scored: the NOCS accuracies and mAP, and mask AP."""
