@@ -1,78 +1,112 @@
-"""`inkl-grasp train`: INKL-Pose on gen-data shards, resumable."""
+"""`inkl-grasp train`: INKL-Pose from a recipe (by default the shipped one's) or by hand."""
 
 from __future__ import annotations
 
 import glob
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Annotated
 
-from perception.pose.config import Device, Precision
+import tyro
+
+from perception.pose.config import LossConfig
+from perception.training.train import TrainConfig
 from scenes.errors import UserError
+from sim.commands.scene import ParallelFlags
+
+SHIPPED_RECIPE = Path(__file__).resolve().parents[1] / "recipes" / "pose.toml"
+"""The recipe of the shipped pose checkpoint (`perception/checkpoints/cpu`)."""
 
 
 @dataclass
-class Train:
-    """Train INKL-Pose on gen-data shards (resumes when RUN holds a run; torchrun for DDP)."""
+class Train(ParallelFlags):
+    """Train INKL-Pose: every stage of a recipe (default: the shipped checkpoint's), or one run
+    on --data by hand; a run that exists in --out resumes (torchrun for DDP)."""
 
-    data: tuple[Path, ...]
-    """gen-data folder(s) of the training split (several: their samples pooled)."""
     out: Path
-    """Run folder: last/ checkpoint, train_state.pt, log.csv, val.csv, training.png."""
-    preset: Literal["cpu", "paper"] = "cpu"
-    """Model preset."""
-    val: Path | None = None
-    """gen-data folder of the validation split, for periodic metrics."""
-    hours: float = 4.0
-    """Training wall-time budget, summed over resumes."""
-    max_steps: int | None = None
-    """Stop after this many steps."""
-    batch_size: int = 32
-    """Objects per step."""
-    seed: int = 0
-    """Seeds sampling, augmentation and initialisation."""
-    threads: int = 2
-    """torch CPU threads (1 while another job, e.g. gen-data, uses the other core)."""
-    w_sep: float = 10.0
-    """Weight of the separation loss (paper: 10; see perception/pose/losses.py on units)."""
-    lr_half_cycle: int = 2000
-    """Steps from the lowest to the highest cyclical learning rate."""
-    lr_max: float = 5e-4
-    """Highest cyclical learning rate (paper: 5e-4; the lowest is 2e-5)."""
-    val_every: int = 500
-    """Steps between validations on --val."""
-    tilt_weight: float = 1.0
-    """Sampling weight of tilted objects (lying, leaning, upturned), relative to the rest."""
+    """Run folder (a recipe: one folder per stage): last/, best/, train_state.pt, log.csv,
+    val.csv, tensorboard/, training.png."""
+    recipe: Path = SHIPPED_RECIPE
+    """Recipe file: stages, their data (rendered from seeds where missing), settings and
+    starting weights. Unused with --data."""
+    data_root: Path = Path("data")
+    """Where a recipe's gen-data folders live (rendered there when missing)."""
+    data: tuple[Path, ...] = ()
+    """By hand: gen-data folder(s) of the training split, pooled (the recipe is then unused)."""
+    weights: tuple[float, ...] = ()
+    """By hand: each --data folder's share of the draws (default: by their sizes)."""
+    val: tuple[Path, ...] = ()
+    """By hand: gen-data folder(s) of the val split, scored at every low point."""
     init: Path | None = None
-    """Start a new run from this checkpoint's weights (e.g. perception/checkpoints/cpu);
-    the optimizer starts afresh. Unused when RUN already holds a run."""
-    chamfer: Literal["l2", "squared"] = "l2"
-    """Chamfer of L_surf and L_sim: AG-Pose's in metres (l2), or squared (the old losses)."""
-    device: Device = "auto"
-    """cpu, cuda, or auto (a GPU when torch sees one)."""
-    precision: Precision = "fp32"
-    """fp32, or bf16 mixed precision (bfloat16 matmuls; the scan state and losses in fp32)."""
+    """By hand: start a new run from this checkpoint's weights; the optimizer starts afresh."""
+    train: Annotated[TrainConfig, tyro.conf.arg(name="")] = field(default_factory=TrainConfig)
+    loss: Annotated[LossConfig, tyro.conf.arg(name="")] = field(
+        default_factory=lambda: LossConfig(w_sep=0.01, chamfer="squared"))
+    """By hand: the loss (default: the cpu recipe's, `perception/recipes/pose.toml`)."""
 
     def run(self) -> None:
         preload_tcmalloc()
-        from perception.pose.config import LossConfig
-        from perception.training.train import TrainConfig, train
+        command = "inkl-grasp " + " ".join(sys.argv[1:])
+        if self.data:
+            self._by_hand(command)
+        else:
+            self._recipe(command)
 
-        for folder in [*self.data] + ([self.val] if self.val else []):
+    def _by_hand(self, command: str) -> None:
+        from perception.training.train import train
+
+        for folder in [*self.data, *self.val]:
             if not (folder / "meta.json").is_file():
                 raise UserError(f"{folder} is not a gen-data folder (no meta.json);"
                                 " write one with `inkl-grasp gen-data --out`")
-        config = TrainConfig(preset=self.preset, hours=self.hours, max_steps=self.max_steps,
-                             batch_size=self.batch_size, seed=self.seed, threads=self.threads,
-                             lr_half_cycle=self.lr_half_cycle, lr_max=self.lr_max,
-                             val_every=self.val_every, tilt_weight=self.tilt_weight,
-                             device=self.device, precision=self.precision)
-        last = train(config, list(self.data), self.out, self.val, loss_config=LossConfig(
-            w_sep=self.w_sep, chamfer=self.chamfer), command="inkl-grasp " + " ".join(sys.argv[1:]),
-            init=self.init)
+        if self.weights and len(self.weights) != len(self.data):
+            raise UserError(f"--weights gives {len(self.weights)} numbers for"
+                            f" {len(self.data)} --data folders; give one per folder")
+        last = train(self.train, list(self.data), self.out, list(self.val) or None,
+                     loss_config=self.loss, command=command, init=self.init,
+                     weights=list(self.weights) or None)
         print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")
+
+    def _recipe(self, command: str) -> None:
+        from perception.training.recipe import (
+            ensure_folders,
+            load_recipe,
+            stage_init,
+            stage_weights,
+        )
+        from perception.training.train import train
+
+        recipe = load_recipe(self.recipe, "pose")
+        parallelism = self.parallelism()
+        if int(os.environ.get("WORLD_SIZE", "1")) > 1:
+            raise UserError("a recipe renders its data before training: run it once without"
+                            " torchrun (or train by hand with --data under torchrun)")
+        for i, stage in enumerate(recipe.stages):
+            run = self.out / stage.name
+            if _finished(run, stage.train.max_steps):
+                print(f"stage {stage.name}: finished ({run / 'last'})")
+                continue
+            data = ensure_folders(stage.data, self.data_root, parallelism)
+            val = ensure_folders(stage.val, self.data_root, parallelism)
+            last = train(stage.train, data, run, val or None, loss_config=stage.loss,
+                         command=command, init=stage_init(recipe, i, self.out),
+                         weights=stage_weights(stage))
+            if not _finished(run, stage.train.max_steps):
+                print(f"stage {stage.name} stopped at {last}; run the command again to resume")
+                return
+            print(f"stage {stage.name}: {last}  (curves: {run / 'training.png'})")
+
+
+def _finished(run: Path, max_steps: int | None) -> bool:
+    """Whether the run in ``run`` reached ``max_steps`` (a run with no limit never does)."""
+    import json
+
+    config = run / "last" / "config.json"
+    if max_steps is None or not config.is_file():
+        return False
+    return json.loads(config.read_text())["info"].get("step", 0) >= max_steps
 
 
 def preload_tcmalloc() -> None:

@@ -96,10 +96,15 @@ class LossConfig:
     """'l2': AG-Pose's chamfer in metres and a smooth-L1 beta of 0.1, which the paper's
     weights were set for; 'squared': the squared chamfer and beta 1 (the old losses)."""
     w_sep: float = 10.0
+    """Weight of L_sep (keypoint separation; 1 / distance in metres, see losses.py)."""
     w_surf: float = 10.0
+    """Weight of L_surf (keypoints to the observed surface)."""
     w_sim: float = 15.0
+    """Weight of L_sim (the reconstruction to the observed points)."""
     w_map: float = 2.0
+    """Weight of L_map (the keypoints' NOCS coordinates)."""
     w_pose: float = 0.3
+    """Weight of L_pose (rotation, translation and size against the ground truth)."""
     sep_neighbours: int = 2
     """M: nearest keypoints in L_sep."""
     sep_eps: float = 1e-3

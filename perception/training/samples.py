@@ -1,39 +1,22 @@
-"""Training samples: the shard pool, batches, augmentation and symmetric rotation targets.
+"""Training samples: the shard pool, batches and symmetric rotation targets.
 
-What one training step is fed, apart from the loop that feeds it (`perception.training.train`).
+What one training step is fed, apart from the loop that feeds it (`perception.training.train`)
+and the perturbations it is fed through (`perception.training.augment`).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from perception.pose.geometry import canonical_symmetric_rotation, random_rotation
+from perception.pose.geometry import canonical_symmetric_rotation
 from perception.shards import BadShard, read_meta
 from perception.training.data import load_shard, tilted_mask
 from scenes.instance import CATEGORIES
 
 MUG = CATEGORIES.index("mug")
-
-
-@dataclass(frozen=True)
-class AugmentConfig:
-    """How each training batch is perturbed (AG-Pose's augmentations, in metres)."""
-
-    max_rotation_deg: float = 20.0
-    """Random rotation up to this angle, about a random axis."""
-    max_shift_m: float = 0.02
-    """Random translation in [-x, x] per axis."""
-    scale_range: tuple[float, float] = (0.8, 1.2)
-    """Random scale."""
-    colour_jitter: float = 0.2
-    """Brightness and contrast within +-this, channel gains within +-1/4 of it."""
-    point_jitter_m: float = 0.001
-    """Gaussian noise (m, 1 sigma) on every observed point."""
 
 
 class ShardPool:
@@ -43,16 +26,17 @@ class ShardPool:
     Folders must agree on what a sample is (points and crop size). ``weights`` (one per
     folder, default equal to each folder's sample count) set each folder's share of the
     draws, whatever its size: the layout mix of a run is a setting, not an accident of how
-    many frames each folder holds. Under torchrun a process holds the shards whose index is
-    its rank modulo the world size; each folder's shard count must then be a multiple of
-    the world size.
+    many frames each folder holds. ``files`` (`loaded`, as a resumed run saved it) are
+    loaded first and in that order, so that a resumed run draws the same samples by the
+    same indices. Under torchrun a process holds the shards whose index is its rank modulo
+    the world size; each folder's shard count must then be a multiple of the world size.
     """
 
     FRAME_STRIDE = 100_000_000
     """Frame ids of folder k are offset by k times this: frames of two folders stay apart."""
 
     def __init__(self, folders: str | Path | list, rank: int = 0, world_size: int = 1,
-                 weights: list[float] | None = None):
+                 weights: list[float] | None = None, files: list[str] | None = None):
         self.folders = [Path(f) for f in (folders if isinstance(folders, list | tuple)
                                            else [folders])]
         if weights is not None and (len(weights) != len(self.folders)
@@ -68,7 +52,8 @@ class ShardPool:
                     raise BadShard(f"{folder} has {key} {other.get(key)}, {self.folders[0]}"
                                    f" has {self.meta.get(key)}: train on folders of one kind")
         self.rank, self.world_size = rank, world_size
-        self.loaded: set[str] = set()
+        self.loaded: list[str] = []
+        """The shards in the pool, in the order they joined it, as "FOLDER_INDEX/NAME"."""
         self.arrays: dict[str, np.ndarray] = {}
         if world_size > 1:
             for folder in self.folders:
@@ -77,23 +62,38 @@ class ShardPool:
                     raise BadShard(f"the {n} shards of {folder} do not split evenly over"
                                    f" {world_size} processes; use a world size that divides"
                                    f" {n}")
+        if files:
+            missing = [f for f in files if not self._path(f).is_file()]
+            if missing:
+                raise BadShard(f"{len(missing)} shard(s) this run was trained on are missing"
+                               f" (e.g. {self._path(missing[0])}); render them again with"
+                               " gen-data and the folder's settings (its meta.json)")
+            self._add(list(files))
         self.refresh()
         if not self.arrays:
             raise BadShard(f"no complete shards in {', '.join(map(str, self.folders))} yet")
 
+    def _path(self, token: str) -> Path:
+        k, name = token.split("/")
+        return self.folders[int(k)] / name
+
     def refresh(self) -> int:
         """Loads shards not seen yet; returns how many samples were added."""
+        seen = set(self.loaded)
+        tokens = [f"{k}/{path.name}" for k, folder in enumerate(self.folders)
+                  for path in sorted(folder.glob("shard_*.npz"))
+                  if int(path.stem.split("_")[1]) % self.world_size == self.rank]
+        return self._add([t for t in tokens if t not in seen])
+
+    def _add(self, tokens: list[str]) -> int:
         new = []
-        for k, folder in enumerate(self.folders):
-            for path in sorted(folder.glob("shard_*.npz")):
-                if int(path.stem.split("_")[1]) % self.world_size != self.rank:
-                    continue
-                if str(path) not in self.loaded:
-                    shard = load_shard(path)
-                    shard["frame"] = shard["frame"].astype(np.int64) + k * self.FRAME_STRIDE
-                    shard["folder"] = np.full(len(shard["points"]), k, np.int16)
-                    new.append(shard)
-                    self.loaded.add(str(path))
+        for token in tokens:
+            k = int(token.split("/")[0])
+            shard = load_shard(self._path(token))
+            shard["frame"] = shard["frame"].astype(np.int64) + k * self.FRAME_STRIDE
+            shard["folder"] = np.full(len(shard["points"]), k, np.int16)
+            new.append(shard)
+            self.loaded.append(token)
         if not new:
             return 0
         parts = ([self.arrays] if self.arrays else []) + new
@@ -151,44 +151,8 @@ def make_batch(arrays: dict[str, np.ndarray], index: np.ndarray, n_points: int,
         "category": torch.from_numpy(arrays["category"][index].astype(np.int64)),
         "symmetric": torch.from_numpy(arrays["symmetric"][index]),
         "handle_visible": torch.from_numpy(arrays["handle_visible"][index]),
+        "up": torch.from_numpy(arrays["up"][index].astype(np.float32)),
     }
-
-
-def augment(batch: dict, config: AugmentConfig, generator: torch.Generator) -> dict:
-    """Rotates, shifts and scales each object's points and ground truth together; jitters the
-    points and the crop's colours (as AG-Pose's training does)."""
-    b = batch["points"].shape[0]
-    Ra = random_rotation(b, math.radians(config.max_rotation_deg), generator)
-    lo, hi = config.scale_range
-    s = lo + (hi - lo) * torch.rand(b, 1, 1, generator=generator)
-    shift = (torch.rand(b, 3, generator=generator) * 2 - 1) * config.max_shift_m
-    t = batch["t"]
-    local = batch["points"] - t.unsqueeze(1)
-    out = dict(batch)
-    noise = torch.randn(local.shape, generator=generator) * config.point_jitter_m
-    out["points"] = s * (local @ Ra.transpose(1, 2)) + (t + shift).unsqueeze(1) + noise
-    out["rgb"] = jitter_colours(batch["rgb"], config.colour_jitter, generator)
-    out["R"] = Ra @ batch["R"]
-    out["t"] = t + shift
-    out["size"] = batch["size"] * s.view(b, 1)
-    return out
-
-
-def jitter_colours(rgb: torch.Tensor, amount: float, generator: torch.Generator
-                   ) -> torch.Tensor:
-    """(B, C, C, 3) uint8 crops with a random brightness, contrast and colour cast each."""
-    if amount <= 0:
-        return rgb
-    b = rgb.shape[0]
-
-    def spread(*shape):
-        return 1 + (torch.rand(*shape, generator=generator) * 2 - 1) * amount
-
-    x = rgb.float()
-    mean = x.mean(dim=(1, 2, 3), keepdim=True)
-    gain = spread(b, 1, 1, 1) * (1 + (spread(b, 1, 1, 3) - 1) / 4)
-    x = (x - mean) * spread(b, 1, 1, 1) + mean  # contrast about the crop's mean
-    return (x * gain).round().clamp(0, 255).to(torch.uint8)
 
 
 def training_target_rotation(batch: dict, R_pred: torch.Tensor) -> torch.Tensor:

@@ -179,3 +179,73 @@ def test_sigterm_stops_a_background_run_with_a_checkpoint(tiny_data, tmp_path):
     _, meta = load_checkpoint(run / "last")
     assert 2 <= state["step"] < 100000 and meta["info"]["step"] == state["step"]
     assert meta["info"]["saved_because"] == "interrupted"
+
+
+def test_a_resumed_run_trains_exactly_as_one_that_never_stopped(tiny_data, tiny_config,
+                                                                 tmp_path):
+    from perception.training.augment import AugmentConfig
+    from perception.training.train import weights_sha256
+
+    config = TrainConfig(batch_size=4, max_steps=12, log_every=3, lr_half_cycle=4, seed=1,
+                         checkpoint_minutes=1e9, threads=1,
+                         augmentation=AugmentConfig(roll_probability=0.5,
+                                                    occlusion_probability=0.5))
+    straight, stopped = tmp_path / "straight", tmp_path / "stopped"
+    train(config, tiny_data, straight, model_config=tiny_config, progress=False)
+    train(TrainConfig(**{**config.__dict__, "max_steps": 5}), tiny_data, stopped,
+          model_config=tiny_config, progress=False)
+    train(config, tiny_data, stopped, progress=False)
+    a, _ = load_checkpoint(straight / "last")
+    b, _ = load_checkpoint(stopped / "last")
+    assert weights_sha256(a) == weights_sha256(b)
+    # Rows of steps 3, 9 and 12 match; the row of step 6 averages steps 4-6 in one run and
+    # step 6 alone in the other (the log's running mean starts afresh on resuming).
+    one, other = _totals(straight), _totals(stopped)
+    assert [one[0], *one[2:]] == [other[0], *other[2:]]
+
+
+def test_a_run_out_of_hours_stops_at_the_next_low_point_and_keeps_its_best(tiny_data,
+                                                                          tiny_config,
+                                                                          tmp_path):
+    from perception.training.validation import SelectConfig
+
+    name = tiny_data.name
+    config = TrainConfig(batch_size=4, hours=1e-9, lr_half_cycle=3, log_every=2, seed=0,
+                         checkpoint_minutes=1e9, threads=1, val_objects=8,
+                         select=SelectConfig(primary=name, guard=name, tolerance=100.0))
+    run = tmp_path / "run"
+    train(config, tiny_data, run, val=[tiny_data], model_config=tiny_config, progress=False)
+    assert torch.load(run / "train_state.pt", weights_only=True)["step"] == 6
+    rows = list(csv.DictReader((run / "val.csv").open()))
+    assert [(int(r["step"]), r["set"]) for r in rows] == \
+        [(0, f"{name}/renderer"), (6, f"{name}/renderer")]
+    assert all(float(r["cpu_hours"]) >= 0 for r in rows)
+    best = json.loads((run / "best.json").read_text())
+    assert best["reference"]["step"] == 0
+    score = float(rows[1]["10deg5cm"])
+    if score > float(rows[0]["10deg5cm"]):
+        assert best["best"]["step"] == 6 and (run / "best" / "model.safetensors").is_file()
+    else:
+        assert best["best"] is None and not (run / "best").exists()
+    assert (run / "tensorboard").is_dir() and any((run / "tensorboard").iterdir())
+    log = list(csv.DictReader((run / "log.csv").open()))
+    assert {"samples", "hours", "cpu_hours"} <= set(log[0])
+
+
+def test_the_best_is_the_low_point_that_beats_the_start_by_the_most(tmp_path):
+    from perception.training.validation import BestTracker, SelectConfig, beats
+
+    rule = SelectConfig(primary="pile", guard="spread", tolerance=1.0)
+    start = {"pile": 30.0, "spread": 80.0}
+    assert beats({"pile": 31.0, "spread": 79.5}, start, rule)
+    assert not beats({"pile": 31.0, "spread": 78.5}, start, rule)  # the guard fell 1.5
+    assert not beats({"pile": 30.0, "spread": 90.0}, start, rule)  # the pile did not rise
+    tracker = BestTracker(tmp_path, rule)
+    tracker.set_reference(0, start)
+    assert not tracker.offer(10, 320, {"pile": 29.0, "spread": 85.0})
+    assert tracker.offer(20, 640, {"pile": 33.0, "spread": 80.0})
+    assert not tracker.offer(30, 960, {"pile": 32.0, "spread": 85.0})
+    assert tracker.offer(40, 1280, {"pile": 35.0, "spread": 79.2})
+    assert json.loads((tmp_path / "best.json").read_text())["best"]["step"] == 40
+    with pytest.raises(ValueError, match="fixed for a run's life"):
+        BestTracker(tmp_path, SelectConfig(primary="spread"))
