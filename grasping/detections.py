@@ -20,12 +20,10 @@ object the detector missed or scored low), so that grasps keep clear of it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from perception.pose.preprocess import masked_points
-from perception.types import Detection
 from scenes.layout import PickArea
 
 WORKSPACE_MARGIN_M = 0.12
@@ -51,32 +49,18 @@ MIN_UNCLAIMED_POINTS = 30
 """Fewer unclaimed points than this are specks of sensor noise, not an object."""
 
 
-def unclaimed_points(depth: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray,
-                     masks: list[np.ndarray], area: PickArea = PickArea()) -> np.ndarray:
-    """World points (N, 3) over the pick area, above the table top and below the hand at home,
-    that none of ``masks`` (grown by `CLAIM_GROWTH_PX`) claims; (0, 3) when there are fewer
-    than `MIN_UNCLAIMED_POINTS`.
-
-    Args:
-        depth: (H, W) metres; K (3, 3); T_world_cam (4, 4).
-        masks: (H, W) bool masks of every object the scene is known to hold.
-    """
-    from scipy.ndimage import binary_dilation
-
-    claimed = np.zeros(depth.shape, bool)
-    for mask in masks:
-        claimed |= mask
-    if claimed.any():
-        claimed = binary_dilation(claimed, iterations=CLAIM_GROWTH_PX)
-    cam = masked_points(depth, K, ~claimed)
-    world = cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
+def over_pick_area(points_world: np.ndarray, area: PickArea = PickArea()) -> np.ndarray:
+    """The world points (N, 3) over the pick area (with `WORKSPACE_MARGIN_M`), above the table
+    top and below the hand at home: of the points no mask claims, those that stand where an
+    object could (an object the detector missed); (0, 3) when there are fewer than
+    `MIN_UNCLAIMED_POINTS`."""
     m = WORKSPACE_MARGIN_M
-    x, y, z = world.T
+    x, y, z = points_world.T
     keep = ((area.x_range[0] - m <= x) & (x <= area.x_range[1] + m)
             & (area.y_range[0] - m <= y) & (y <= area.y_range[1] + m)
             & (UNCLAIMED_MIN_HEIGHT_M < z) & (z <= UNCLAIMED_MAX_HEIGHT_M))
-    world = world[keep]
-    return world if len(world) >= MIN_UNCLAIMED_POINTS else np.zeros((0, 3))
+    points_world = points_world[keep]
+    return points_world if len(points_world) >= MIN_UNCLAIMED_POINTS else np.zeros((0, 3))
 
 
 @dataclass
@@ -87,8 +71,8 @@ class Rejected:
     score: float
     reason: str
     """"low_score", "off_table", "no_depth", "unmatched" or "duplicate"."""
-    mask: np.ndarray | None = field(default=None, repr=False, compare=False)
-    """(H, W) the detection's mask."""
+    index: int = -1
+    """Its place among the frame's detections (`perception.estimation.perceive.Found`)."""
 
     def to_json(self) -> dict:
         return {"category": self.category, "score": self.score, "reason": self.reason}
@@ -104,39 +88,40 @@ def on_pick_area(points_world: np.ndarray, area: PickArea = PickArea()) -> bool:
                 and -0.01 <= z <= MAX_HEIGHT_M)
 
 
-def assign_detections(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
-                      T_world_cam: np.ndarray, instances: np.ndarray, candidates: set[int],
-                      min_score: float = MIN_SCORE
-                      ) -> tuple[dict[int, Detection], list[Rejected]]:
-    """The detections kept, by the id of the simulated object each one is, and the rest.
+def assign_detections(found: list, T_world_cam: np.ndarray, instances: np.ndarray,
+                      candidates: set[int], min_score: float = MIN_SCORE
+                      ) -> tuple[dict[int, int], list[Rejected]]:
+    """The detections kept, as indices into ``found`` by the id of the simulated object each
+    one is, and the rest with the reason.
 
     Args:
-        detections: highest score first.
-        depth: (H, W) metres; K (3, 3); T_world_cam (4, 4).
+        found: the frame's `perception.estimation.perceive.Found` (a detection and its
+            camera-frame points).
+        T_world_cam: (4, 4).
         instances: (H, W) the renderer's object ids (-1 none), for labelling only.
         candidates: ids of the objects that may be picked (on the table, not parked).
     """
-    kept: dict[int, Detection] = {}
+    kept: dict[int, int] = {}
     rejected: list[Rejected] = []
-    for det in sorted(detections, key=lambda d: -d.score):
+    for i in sorted(range(len(found)), key=lambda i: -found[i].detection.score):
+        det, cam = found[i].detection, found[i].points
         if det.score < min_score:
-            rejected.append(Rejected(det.category, det.score, "low_score", det.mask))
+            rejected.append(Rejected(det.category, det.score, "low_score", i))
             continue
-        cam = masked_points(depth, K, det.mask)
         if len(cam) == 0:
-            rejected.append(Rejected(det.category, det.score, "no_depth", det.mask))
+            rejected.append(Rejected(det.category, det.score, "no_depth", i))
             continue
         if not on_pick_area(cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]):
-            rejected.append(Rejected(det.category, det.score, "off_table", det.mask))
+            rejected.append(Rejected(det.category, det.score, "off_table", i))
             continue
         ids, counts = np.unique(instances[det.mask], return_counts=True)
-        share = {int(i): c / det.mask.sum() for i, c in zip(ids, counts, strict=True)
-                 if int(i) in candidates}
+        share = {int(j): c / det.mask.sum() for j, c in zip(ids, counts, strict=True)
+                 if int(j) in candidates}
         best = max(share, key=share.get, default=None)
         if best is None or share[best] < MIN_OVERLAP:
-            rejected.append(Rejected(det.category, det.score, "unmatched", det.mask))
+            rejected.append(Rejected(det.category, det.score, "unmatched", i))
         elif best in kept:
-            rejected.append(Rejected(det.category, det.score, "duplicate", det.mask))
+            rejected.append(Rejected(det.category, det.score, "duplicate", i))
         else:
-            kept[best] = det
+            kept[best] = i
     return kept, rejected

@@ -1,8 +1,9 @@
-"""One look at the scene: a sensor frame -> detections -> estimates -> what the planner knows.
+"""One look at the scene: a sensor frame -> perception -> what the planner knows.
 
-`perceive_frame` takes a rendered (and sensor-modelled) frame and returns the
-objects' beliefs (`grasping.belief.ObjectBelief`, world frame) and the
-estimates as JSON for the report. The masks are the learned detector's
+`perceive_frame` hands a rendered (and sensor-modelled) frame to perception's
+one entry (`perception.estimation.perceive.perceive`) and turns what comes back
+into the objects' beliefs (`grasping.belief.ObjectBelief`, world frame) and
+the estimates as JSON for the report. The masks are the learned detector's
 (`grasping.detections` says which of its detections are objects to pick),
 or, labelled as such, the renderer's; the poses come from the estimator
 (INKL-Pose by default), or, labelled so, the simulator's ground truth
@@ -18,8 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grasping.belief import ObjectBelief
-from grasping.detections import assign_detections, unclaimed_points
-from perception.estimation.masks import trim_masks
+from grasping.detections import CLAIM_GROWTH_PX, assign_detections, over_pick_area
+from perception.estimation.perceive import FramePerception, perceive
 from perception.types import Detection
 from sim.render import Frame
 from sim.world import World
@@ -53,23 +54,19 @@ class OracleEstimator:
     world: World
     name: str = "oracle"
 
-    def beliefs(self, frame: Frame, ids: list[int]) -> dict[int, ObjectBelief]:
+    def beliefs(self, frame: Frame, seen: FramePerception) -> dict[int, ObjectBelief]:
         out = {}
-        for i in ids:
-            obj = self.world.objects[i]
-            out[i] = ObjectBelief(i, obj.category, self.world.T_world_obj(obj),
-                                  obj.instance.size.copy(), object_points(frame, i),
+        for i, obj in seen.objects.items():
+            truth = self.world.objects[i]
+            out[i] = ObjectBelief(i, truth.category, self.world.T_world_obj(truth),
+                                  truth.instance.size.copy(), to_world(frame, obj.points),
                                   seen_from=frame.T_world_cam[:3, 3].copy())
         return out
 
 
-def object_points(frame: Frame, object_id: int, mask: np.ndarray | None = None
-                   ) -> np.ndarray:
-    """World points of an object's mask (``mask``, or the renderer's for ``object_id``)."""
-    from perception.pose.preprocess import masked_points
-
-    cam = masked_points(frame.depth, frame.K, frame.mask(object_id) if mask is None else mask)
-    return cam @ frame.T_world_cam[:3, :3].T + frame.T_world_cam[:3, 3]
+def to_world(frame: Frame, points_cam: np.ndarray) -> np.ndarray:
+    """(N, 3) camera-frame points of ``frame`` in the world frame."""
+    return points_cam @ frame.T_world_cam[:3, :3].T + frame.T_world_cam[:3, 3]
 
 
 def renderer_detections(frame: Frame, ids: list[int], categories: dict[int, str]
@@ -79,33 +76,27 @@ def renderer_detections(frame: Frame, ids: list[int], categories: dict[int, str]
     return {i: Detection(frame.mask(i), categories[i]) for i in ids}
 
 
-def estimated_beliefs(estimator, frame: Frame, detections: dict[int, Detection],
-                      seen_masks: dict[int, np.ndarray] | None = None,
-                      masks_spill: bool = False
-                      ) -> tuple[dict[int, ObjectBelief], dict[int, dict], dict]:
-    """Beliefs from a pose estimator (camera frame -> world), the estimates as JSON, and the
-    `PoseEstimate`s themselves, by object id; each belief's observed points come from
-    ``seen_masks[id]`` where given (an outline not trimmed for the estimator), else from its
-    detection's mask. ``masks_spill``: the masks are a detector's, which may spill onto a
-    neighbour (`ObjectBelief.mask_spills`)."""
-    seen_masks = seen_masks or {}
-    ids = list(detections)
-    estimates = estimator.estimate(frame.rgb, frame.depth, frame.K, list(detections.values()))
-    table = getattr(estimator, "table", None)  # the refinement's config, where it has one
-    refines = table is not None and table.enabled
+def estimated_beliefs(frame: Frame, seen: FramePerception, refines: bool,
+                      masks_spill: bool = False) -> tuple[dict[int, ObjectBelief], dict[int, dict]]:
+    """Beliefs from the estimates of ``seen`` (camera frame -> world), and the estimates as
+    JSON, by object id; each belief's observed points are its object's outline.
+    ``refines``: the estimator refines against the table, so a pose it left alone is not
+    trusted; ``masks_spill``: the masks are a detector's, which may spill onto a neighbour
+    (`ObjectBelief.mask_spills`)."""
     beliefs, raw = {}, {}
-    for i, e in zip(ids, estimates, strict=True):
+    for i, obj in seen.objects.items():
+        e = obj.estimate
         raw[i] = e.to_json()
         if not e.valid:
             continue
         T_cam_obj = np.eye(4)
         T_cam_obj[:3, :3], T_cam_obj[:3, 3] = e.R, e.t
         beliefs[i] = ObjectBelief(i, e.category, frame.T_world_cam @ T_cam_obj, e.size,
-                                  object_points(frame, i, seen_masks.get(i, detections[i].mask)),
+                                  to_world(frame, obj.points),
                                   pose_trusted=not refines or bool(e.refinement),
                                   seen_from=frame.T_world_cam[:3, 3].copy(),
                                   mask_spills=masks_spill)
-    return beliefs, raw, dict(zip(ids, estimates, strict=True))
+    return beliefs, raw
 
 
 def perceive_frame(frame: Frame, world: World, estimator, detector=None,
@@ -113,44 +104,48 @@ def perceive_frame(frame: Frame, world: World, estimator, detector=None,
     """Beliefs about the objects of ``world`` not in ``parked``, from one ``frame``.
 
     Args:
-        estimator: a pose estimator (`perception.estimation.registry`), or an `OracleEstimator`.
-        detector: an `perception.detector.instances.InstanceDetector`; None takes the renderer's
-            masks (labelled so in the summary).
+        estimator: a pose estimator (`perception.estimation.registry`), or an
+            `OracleEstimator`.
+        detector: an `perception.detector.instances.InstanceDetector`; None takes the
+            renderer's masks (labelled so in the summary).
     """
     ids = [o.id for o in world.objects
            if o.id not in parked and frame.mask(o.id).sum() >= MIN_DETECTION_PX]
-    claimed = [frame.mask(i) for i in ids]
-    if isinstance(estimator, OracleEstimator):
-        beliefs = estimator.beliefs(frame, ids)
+    categories = {o.id: o.category for o in world.objects}
+    oracle = isinstance(estimator, OracleEstimator)
+    if detector is None or oracle:
+        seen = perceive(frame.rgb, frame.depth, frame.K, None if oracle else estimator,
+                        masks=renderer_detections(frame, ids, categories))
+        summary = {"masks": "ground truth (oracle)" if oracle else "renderer"}
+    else:
+        candidates = {o.id for o in world.objects if o.id not in parked}
+        rejected = []
+
+        def select(found):
+            kept, why_not = assign_detections(found, frame.T_world_cam, frame.instances,
+                                              candidates)
+            rejected.extend(why_not)
+            # What the scene is known to hold: the objects and their second finds; the
+            # rest over the table (a low score, a find of no object) is unclaimed.
+            return kept, [r.index for r in why_not if r.reason == "duplicate"]
+
+        seen = perceive(frame.rgb, frame.depth, frame.K, estimator, detector=detector,
+                        select=select)
+        summary = {"masks": "detector", "detections": len(seen.found),
+                   "rejected": [r.to_json() for r in rejected]}
+    unclaimed = over_pick_area(to_world(frame, seen.unclaimed(CLAIM_GROWTH_PX)))
+    if oracle:
+        beliefs = estimator.beliefs(frame, seen)
         raw = {i: {"category": b.category, "T_world_obj": b.T_world_obj.tolist(),
                    "size": b.size.tolist(), "valid": True, "reason": "oracle"}
                for i, b in beliefs.items()}
-        unclaimed = unclaimed_points(frame.depth, frame.K, frame.T_world_cam, claimed)
-        return Perception(frame, beliefs, raw, unclaimed, {"masks": "ground truth (oracle)"})
-    categories = {o.id: o.category for o in world.objects}
-    seen: dict[int, np.ndarray] = {}
-    if detector is None:
-        dets = shown = renderer_detections(frame, ids, categories)
-        summary = {"masks": "renderer"}
-    else:
-        found = detector.detect(frame.rgb, frame.depth)
-        candidates = {o.id for o in world.objects if o.id not in parked}
-        shown, rejected = assign_detections(found, frame.depth, frame.K, frame.T_world_cam,
-                                            frame.instances, candidates)
-        # What the scene is known to hold: the objects and their second finds; the rest
-        # over the table (a low score, a find of no object) is unclaimed.
-        claimed = [d.mask for d in shown.values()] + [r.mask for r in rejected
-                                                      if r.reason == "duplicate"]
-        off_table, for_pose = trim_masks(list(shown.values()), frame.depth, frame.K)
-        dets = dict(zip(shown, for_pose, strict=True))
-        # Neighbours are kept clear of by their whole outline, not the trimmed one.
-        seen = {i: d.mask for i, d in zip(shown, off_table, strict=True)}
-        summary = {"masks": "detector", "detections": len(found),
-                   "rejected": [r.to_json() for r in rejected]}
-    beliefs, raw, estimates = estimated_beliefs(estimator, frame, dets, seen,
-                                                masks_spill=detector is not None)
+        return Perception(frame, beliefs, raw, unclaimed, summary)
+    table = getattr(estimator, "table", None)  # the refinement's config, where it has one
+    beliefs, raw = estimated_beliefs(frame, seen, refines=table is not None and table.enabled,
+                                     masks_spill=detector is not None)
     for i, e in raw.items():
         if e["category"] != categories[i]:
             e["category_mismatch"] = categories[i]  # what the object really is
-    unclaimed = unclaimed_points(frame.depth, frame.K, frame.T_world_cam, claimed)
-    return Perception(frame, beliefs, raw, unclaimed, summary, shown, estimates)
+    shown = {i: obj.detection for i, obj in seen.objects.items()}
+    return Perception(frame, beliefs, raw, unclaimed, summary, shown,
+                      {i: obj.estimate for i, obj in seen.objects.items()})

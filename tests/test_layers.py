@@ -109,3 +109,50 @@ def test_each_layer_owns_its_commands():
 
 def test_the_live_app_does_not_import_the_cli():
     assert "grasping.cli" not in import_graph()["grasping.live"]
+
+
+PERCEPTION_ROOMS = {
+    "perception.types": 0, "perception.frames": 1, "perception.devices": 1,
+    "perception.shards": 1, "perception.metrics": 1, "perception.pose": 2,
+    "perception.table": 3, "perception.detector": 3, "perception.estimation": 4,
+    "perception.training": 5, "perception.commands": 6, "perception": 7,
+}
+"""perception's rooms (sub-packages and shared modules), lowest first: a room imports only
+rooms below it, or modules of its own."""
+
+
+def room_of(module: str) -> str:
+    parts = module.split(".")
+    return ".".join(parts[:2]) if len(parts) > 1 and ".".join(parts[:2]) in PERCEPTION_ROOMS \
+        else "perception"
+
+
+def test_perceptions_rooms_import_one_way():
+    modules = [m for m in import_graph() if m.startswith("perception")]
+    assert all(room_of(m) in PERCEPTION_ROOMS for m in modules)
+    upward = [(m, i) for m in modules for i in sorted(import_graph()[m])
+              if i.startswith("perception") and room_of(i) != room_of(m)
+              and PERCEPTION_ROOMS[room_of(i)] >= PERCEPTION_ROOMS[room_of(m)]]
+    assert upward == []
+
+
+def test_a_room_that_imports_upward_is_found():
+    """The check above can fail: an estimation module importing training is upward."""
+    assert PERCEPTION_ROOMS[room_of("perception.training.data")] > \
+        PERCEPTION_ROOMS[room_of("perception.estimation.masks")]
+    assert room_of("perception.table.refine") == "perception.table"
+    assert room_of("perception") == "perception"
+
+
+GRASPING_MAY_IMPORT = ("perception.types", "perception.estimation.perceive",
+                       "perception.estimation.registry", "perception.metrics.nocs",
+                       "perception.commands")
+"""What grasping imports of perception: the types, the one entry for a frame, the estimators
+by name and the NOCS box geometry; never its mask, point or table helpers."""
+
+
+def test_grasping_perceives_a_frame_through_one_perception_entry():
+    reaching = sorted({i for m, targets in import_graph().items() if m.startswith("grasping")
+                       for i in targets if i.startswith("perception")
+                       and not i.startswith(GRASPING_MAY_IMPORT)})
+    assert reaching == []

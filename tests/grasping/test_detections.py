@@ -1,6 +1,8 @@
 import numpy as np
 
-from grasping.detections import assign_detections, on_pick_area, unclaimed_points
+from grasping.detections import CLAIM_GROWTH_PX, assign_detections, on_pick_area, over_pick_area
+from perception.estimation.perceive import FramePerception, Found, SeenObject
+from perception.pose.preprocess import masked_points
 from perception.types import Detection
 
 H, W = 60, 80
@@ -26,11 +28,15 @@ def _frame():
     return depth, instances
 
 
+def _found(dets, depth):
+    return [Found(d, masked_points(depth, K, d.mask)) for d in dets]
+
+
 def test_detections_are_labelled_with_the_object_they_cover():
     depth, instances = _frame()
     dets = [Detection(_box(30, 40, 40, 50), "can", 0.7), Detection(_box(10, 20, 10, 21), "mug")]
-    kept, rejected = assign_detections(dets, depth, K, T_WORLD_CAM, instances, {0, 1})
-    assert set(kept) == {0, 1} and kept[1].category == "can" and rejected == []
+    kept, rejected = assign_detections(_found(dets, depth), T_WORLD_CAM, instances, {0, 1})
+    assert kept == {1: 0, 0: 1} and rejected == []
 
 
 def test_the_floor_the_arm_a_second_find_and_a_parked_object_are_set_aside():
@@ -48,10 +54,11 @@ def test_the_floor_the_arm_a_second_find_and_a_parked_object_are_set_aside():
             Detection(empty, "can", 0.4),
             Detection(_box(22, 28, 30, 38), "bottle", 0.35),  # bare table: no object
             Detection(_box(10, 20, 10, 20), "mug", 0.1)]     # too unlikely to act on
-    kept, rejected = assign_detections(dets, empty_depth, K, T_WORLD_CAM, instances, {0})
-    assert list(kept) == [0] and kept[0].score == 0.7
+    kept, rejected = assign_detections(_found(dets, empty_depth), T_WORLD_CAM, instances, {0})
+    assert kept == {0: 2}
     assert [r.reason for r in rejected] == ["off_table", "off_table", "duplicate",
                                             "unmatched", "no_depth", "unmatched", "low_score"]
+    assert [r.index for r in rejected] == [0, 1, 3, 4, 5, 6, 7]
 
 
 def test_on_pick_area_bounds():
@@ -59,6 +66,14 @@ def test_on_pick_area_bounds():
     assert not on_pick_area(np.array([[0.0, 0.0, 0.05]]))   # at the robot's base
     assert not on_pick_area(np.array([[0.5, 0.0, -0.3]]))   # below the table top
     assert not on_pick_area(np.array([[0.5, 0.0, 0.6]]))    # up where the arm is
+
+
+def unclaimed_points(depth, K, T_world_cam, masks):
+    """What `perception.estimation.perceive` leaves unclaimed, over the pick area (world)."""
+    seen = FramePerception(depth, K, {i: SeenObject(Detection(m, "can"), m, m, np.zeros((0, 3)))
+                                      for i, m in enumerate(masks)})
+    cam = seen.unclaimed(CLAIM_GROWTH_PX)
+    return over_pick_area(cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3])
 
 
 def test_what_no_mask_claims_over_the_table_is_left_for_the_planner_to_avoid():

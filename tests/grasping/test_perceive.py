@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from grasping.perceive import OracleEstimator, estimated_beliefs, perceive_frame
+from perception.estimation.perceive import perceive
 from perception.types import Detection, PoseEstimate
 from sim.render import Frame
 from sim.world import World, WorldConfig
@@ -32,13 +33,14 @@ def test_a_belief_keeps_the_outline_it_was_seen_with_not_the_trimmed_mask():
     outline[10:30, 20:40] = True
     trimmed = np.zeros_like(outline)
     trimmed[14:26, 24:36] = True
-    dets = {7: Detection(trimmed, "can", 0.8)}
-    beliefs, raw, _ = estimated_beliefs(FixedEstimator(), frame, dets, {7: outline},
-                                        masks_spill=True)
+    seen = perceive(frame.rgb, frame.depth, frame.K, FixedEstimator(),
+                    masks={7: Detection(outline, "can", 0.8)})
+    seen.objects[7].pose_mask = trimmed  # as a detector's trimming would leave it
+    beliefs, raw = estimated_beliefs(frame, seen, refines=False, masks_spill=True)
     assert len(beliefs[7].points_world) == outline.sum() and raw[7]["valid"]
     assert beliefs[7].mask_spills  # a detector's outline: its seen top read without the spill
-    beliefs, _, _ = estimated_beliefs(FixedEstimator(), frame, dets)
-    assert len(beliefs[7].points_world) == trimmed.sum() and not beliefs[7].mask_spills
+    beliefs, _ = estimated_beliefs(frame, seen, refines=False)
+    assert not beliefs[7].mask_spills
 
 
 class RefiningEstimator(FixedEstimator):
@@ -64,7 +66,10 @@ def test_a_pose_the_table_refinement_left_alone_is_not_trusted(estimator, truste
     frame = flat_frame()
     mask = np.zeros(frame.depth.shape, bool)
     mask[10:30, 20:40] = True
-    beliefs, _, _ = estimated_beliefs(estimator, frame, {3: Detection(mask, "bowl", 0.9)})
+    seen = perceive(frame.rgb, frame.depth, frame.K, estimator,
+                    masks={3: Detection(mask, "bowl", 0.9)})
+    table = getattr(estimator, "table", None)
+    beliefs, _ = estimated_beliefs(frame, seen, refines=table is not None and table.enabled)
     assert beliefs[3].pose_trusted is trusted
 
 
