@@ -1,7 +1,7 @@
 import numpy as np
 
 from grasping.detections import CLAIM_GROWTH_PX, assign_detections, on_pick_area, over_pick_area
-from perception.estimation.perceive import FramePerception, Found, SeenObject
+from perception.estimation.perceive import Found, FramePerception, SeenObject
 from perception.pose.preprocess import masked_points
 from perception.types import Detection
 
