@@ -23,11 +23,9 @@ Two ways through a scene:
   the object that just failed goes to the back of the order), with a grasp
   other than the ones that failed on it. Grasps placed by the pose of an
   object a grasp already failed on, or by a pose the scene did not confirm
-  (`ObjectBelief.pose_trusted`), are not tried
-  (`PlannerConfig.retry_confirmed_poses`, `PlannerConfig.unconfirmed_poses`:
-  tried last, when no object has another; `PlannerConfig.surest_after_a_failure`
-  sends the attempt after a failure to a grasp a confirmed pose places). Reports
-  GSR (successes / attempts) and DR (objects removed / objects).
+  (`ObjectBelief.pose_trusted`), are not tried (what trying them gave:
+  docs/decisions/clearing-round-retries.md). Reports GSR (successes /
+  attempts) and DR (objects removed / objects).
 """
 
 from __future__ import annotations
@@ -43,7 +41,7 @@ from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
 from grasping.perceive import perceive_frame
 from grasping.planner import Grasp, PlannerConfig, plan
 from grasping.report import ClearingRound, PickResult
-from grasping.seen_grasps import SEEN_TOP, SHALLOW_CATEGORIES
+from grasping.seen_grasps import SHALLOW_CATEGORIES
 from grasping.success import HoldMonitor, SuccessConfig, com_height
 from perception.types import Detection
 from sim.render import Frame, FrameRenderer
@@ -223,8 +221,7 @@ class Episode:
             order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
             if failed_last is not None:  # the object that just failed goes to the back
                 order.sort(key=lambda b: b.object_id == failed_last)
-            result = self._first_graspable(order, beliefs, raw,
-                                           surest_first=failed_last is not None)
+            result = self._first_graspable(order, beliefs, raw)
             if result is None:
                 unseen = self.detector is not None and not left & set(self.last_detections)
                 stopped = "nothing detected" if unseen else "no grasp found"
@@ -245,51 +242,30 @@ class Episode:
                           for i in self.on_table()]
         return ClearingRound(self.seed, n, attempts, stopped, still_on_table)
 
-    def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict,
-                         surest_first: bool = False) -> PickResult | None:
+    def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict
+                         ) -> PickResult | None:
         """Executes the first grasp `first_grasp` finds; None when no object has one."""
-        found = self.first_grasp(order, beliefs, surest_first)
+        found = self.first_grasp(order, beliefs)
         return None if found is None else self._attempt(*found, raw)
 
-    def first_grasp(self, order: list[ObjectBelief], beliefs: dict, surest_first: bool = False
+    def first_grasp(self, order: list[ObjectBelief], beliefs: dict
                     ) -> tuple[ObjectBelief, list[ObjectBelief], Grasp] | None:
         """Plans the objects in ``order`` and returns the first grasp found, with its target
-        and the neighbours it keeps clear of; None when no object has one. ``surest_first``
-        (the attempt after a failure, with `PlannerConfig.surest_after_a_failure`): of the
-        confident grasps, the first a confirmed pose places rather than the seen top, where
-        an object has one. Confident grasps (`planner.is_confident`) come first, for every
-        object; then the shallow seen-top grasps of a camera (`seen_grasps.SHALLOW_DEPTH_M`);
-        then, with `PlannerConfig.retry_confirmed_poses`, all the grasps of objects whose
-        pose the scene confirmed but a grasp failed on; then, with
-        `PlannerConfig.unconfirmed_poses`, those of objects whose pose it did not confirm.
-
-        Shallow grasps come after every other object's: tried first where a camera's other
-        grasps met a neighbour, in 20 five-object piles (the oracle's rounds) they missed
-        twice, on cameras the full-depth ones took later, and one round ended on it."""
+        and the neighbours it keeps clear of; None when no object has one. Confident grasps
+        (`planner.is_confident`) come first, for every object; then the shallow seen-top
+        grasps of a camera (`seen_grasps.SHALLOW_DEPTH_M`), after every other object's: tried
+        first where a camera's other grasps met a neighbour, they missed on cameras the
+        full-depth ones took later (docs/decisions/clearing-round-retries.md)."""
         planner = self.config.planner
-        passes = [(order, True, False),
-                  ([t for t in order if t.category in SHALLOW_CATEGORIES], True, True)]
-        if planner.retry_confirmed_poses:
-            passes.append(([t for t in order if t.pose_trusted and t.failed_grasps], False,
-                           True))
-        if planner.unconfirmed_poses:
-            passes.append(([t for t in order if not t.pose_trusted], False, True))
-        surest_first = surest_first and planner.surest_after_a_failure
-        for targets, confident_only, shallow in passes:
-            fallback = None  # the first seen-top grasp, while a surer one is looked for
+        passes = [(order, False),
+                  ([t for t in order if t.category in SHALLOW_CATEGORIES], True)]
+        for targets, shallow in passes:
             for target in targets:
                 others = self.neighbours(beliefs, target)
-                grasp, _ = plan(target, others, self.world, planner,
-                                confident_only=confident_only, shallow=shallow,
-                                path_check=self.path_followed)
-                if grasp is None:
-                    continue
-                if surest_first and grasp.source == SEEN_TOP:
-                    fallback = fallback or (target, others, grasp)
-                    continue
-                return target, others, grasp
-            if fallback is not None:
-                return fallback
+                grasp, _ = plan(target, others, self.world, planner, confident_only=True,
+                                shallow=shallow, path_check=self.path_followed)
+                if grasp is not None:
+                    return target, others, grasp
         return None
 
     def _attempt(self, target: ObjectBelief, others: list[ObjectBelief], grasp: Grasp,

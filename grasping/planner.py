@@ -49,12 +49,10 @@ Where the scene did not confirm the pose (`ObjectBelief.pose_trusted`: the
 table refinement left the network's estimate alone, as for an object tilted
 against others in a pile), the top-down grasps over the seen points rank above
 the category's, and only they count as confident (`is_confident`; a clearing
-round tries no other, unless `PlannerConfig.unconfirmed_poses`): in piles
-10 deg 5 cm holds for about a third of the objects, and a wrong pose puts a rim
-or body grasp beside the object. So it is, too, for an object a grasp already
-failed on (`pose_confident`), whose category's grasps a clearing round does
-not try again (`PlannerConfig.retry_confirmed_poses`: only when no object has
-a confident one).
+round tries no other): a wrong pose puts a rim or body grasp beside the object.
+So it is, too, for an object a grasp already failed on (`pose_confident`),
+whose category's grasps a clearing round does not try again. Other orders
+were measured and dropped (docs/decisions/clearing-round-retries.md).
 Grasps that already failed on an object (`failed_grasps`) are not planned again.
 
 The hand's boxes and the box tests behind 3 are `grasping.hand`'s; what
@@ -80,9 +78,8 @@ from grasping.seen_grasps import SEEN_TOP, SHALLOW_CATEGORIES, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 UNTRUSTED_SEEN_BONUS = 1.6
-"""Added to a seen-points grasp's prior (-0.2 to 0.4) where the object's pose is not trusted
-(or its category is in `PlannerConfig.seen_top_first`): it then ranks above every canonical
-grasp (prior <= 1.1), whatever the wrist turn (<= 0.2)."""
+"""Added to a seen-points grasp's prior (-0.2 to 0.4) where the object's pose is not trusted:
+it then ranks above every canonical grasp (prior <= 1.1), whatever the wrist turn (<= 0.2)."""
 FAILED_NEAR_M = 0.02
 FAILED_NEAR_DEG = 30.0
 """A candidate this close (position and closing axis, either way) to a failed grasp of the
@@ -127,38 +124,6 @@ class PlannerConfig:
     opening_play_m: float = 0.03
     """Opening beyond the feature width: thin features (rims, handles, lids) get a narrower
     hand, which clears the table and neighbours better."""
-    retry_confirmed_poses: bool = False
-    """In a clearing round, when no object on the table has a confident grasp, try the
-    category's grasps of an object whose pose the scene confirmed but on which a grasp
-    failed (placed by its fresh estimate, the failed grasps left out) before the round ends.
-    Off: on the clutter benchmark's 5- and 10-object pile rows (the learned estimator) it
-    moved GSR / DR 90.0 / 81.0 -> 89.2 / 83.0 and 72.6 / 45.6 -> 70.7 / 45.6: two objects
-    more for four failed attempts more."""
-    surest_after_a_failure: bool = False
-    """In a clearing round, send the attempt after a failed one to the first object (in the
-    pick order) whose grasp a confirmed pose places rather than one read off the seen top,
-    where any has one: a second failure ends the round, and in the learned estimator's
-    10-object piles of seeds 300-320 the category's grasps held 51 of 55 times, the seen-top
-    ones 66 of 89. Off: on those piles it moved GSR / DR 81.2 / 58.5 -> 80.3 / 57.0 (the
-    surer grasps, tried after a failure, held 4 of 8 times; most second failures fall on
-    the object that just failed, the only one left with a grasp)."""
-    seen_top_first: tuple[str, ...] = ()
-    """Categories whose seen-top grasps rank above their category's even where the scene
-    confirmed the pose. A box shows a level top and a rectangular footprint on any face, so
-    the table refinement's confirmation of one (`upright+footprint`) says little about which
-    face is up: in 80 learned clearing rounds of 5- and 10-object piles (seeds 0-19 and
-    100-119, session 30), a camera's body grasps placed by a confirmed pose held 24 of 41
-    times and a laptop's lid grasps 12 of 26, where their seen-top grasps held 34 of 43 and
-    29 of 34 (of 6 failed body grasps replayed, 4 were on cameras lying on their back or
-    side, called upright). Off: with ("camera", "laptop"), on piles no rule was chosen on
-    (seeds 500-519) the confirmed cameras and laptops held 27 of 35 times against 25 of 35,
-    but GSR / DR read 79.0 / 49.0 and 86.0 / 58.5 against 78.5 / 51.0 and 85.1 / 57.0 (5 and
-    10 objects), and the grasp benchmark's spread clutter 87 of 90 against 88."""
-    unconfirmed_poses: bool = False
-    """In a clearing round, also try the grasps a pose the scene did not confirm places
-    (`is_confident`), last, when no object on the table has any other. Off: in 20
-    five-object piles they held 0 of 4 times (2 of 16 in an earlier round, on the renderer's
-    masks), and the round ends instead."""
 
 
 @dataclass
@@ -225,7 +190,7 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
                                              shallow=shallow and target.category
                                              in SHALLOW_CATEGORIES):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
-        first = not pose_confident(target) or target.category in config.seen_top_first
+        first = not pose_confident(target)
         poses.append((name, pose, GRIPPER_OPENING_M,
                       prior + UNTRUSTED_SEEN_BONUS if first else prior))
     out = []

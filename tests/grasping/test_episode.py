@@ -11,7 +11,7 @@ from grasping.belief import ObjectBelief
 from grasping.cli import main
 from grasping.episode import Episode
 from grasping.perceive import OracleEstimator
-from grasping.planner import PlannerConfig, _repeats_a_failure, plan
+from grasping.planner import plan
 from grasping.report import PickResult
 from sim.world import World, WorldConfig
 from tests.grasping.shapes import cylinder_points
@@ -157,8 +157,8 @@ def test_a_clearing_round_tries_no_grasp_only_an_unconfirmed_pose_places():
         can.id, "can", True, "")
     assert episode._first_graspable([belief], {can.id: belief}, {}) is None
     assert executed == []
-    episode.config = replace(episode.config, planner=PlannerConfig(unconfirmed_poses=True))
-    assert episode._first_graspable([belief], {can.id: belief}, {}).success
+    trusted = replace(belief, pose_trusted=True)  # the same pose, confirmed: its grasps go
+    assert episode._first_graspable([trusted], {can.id: trusted}, {}).success
     assert executed and executed[0] in ("top", "side")
     episode.close()
 
@@ -198,13 +198,12 @@ def test_a_round_tries_a_cameras_shallow_grasp_only_when_no_object_has_another()
 
 
 @pytest.mark.slow
-def test_a_round_told_to_retries_a_confirmed_pose_a_grasp_failed_on_only_when_nothing_else_is():
+def test_a_round_does_not_retry_the_pose_of_an_object_a_grasp_failed_on():
     world = World.from_layout(4, 2, categories=("can",), config=WorldConfig(look_seed=4))
     # No seen points, so no seen-top grasp: every grasp is placed by the pose alone.
     failed, fresh = (ObjectBelief(o.id, "can", world.T_world_obj(o), o.instance.size)
                      for o in world.objects)
     episode = Episode(world, OracleEstimator(world))
-    episode.config = replace(episode.config, planner=PlannerConfig(retry_confirmed_poses=True))
     first_try, _ = plan(failed, [fresh], world)
     failed = replace(failed, failed_grasps=(first_try.T_world_tcp,))
     executed = []
@@ -213,40 +212,6 @@ def test_a_round_told_to_retries_a_confirmed_pose_a_grasp_failed_on_only_when_no
     beliefs = {failed.object_id: failed, fresh.object_id: fresh}
     # The object that failed comes first in the order, the other's confident grasp first.
     assert episode._first_graspable([failed, fresh], beliefs, {}).object_id == fresh.object_id
-    # Alone, its pose's grasps are retried, other than the one that failed ...
-    assert episode._first_graspable([failed], beliefs, {}).object_id == failed.object_id
-    assert not _repeats_a_failure(executed[-1].T_world_tcp, failed.failed_grasps)
-    # ... where the round is told to (not by default).
-    episode.config = replace(episode.config, planner=PlannerConfig())
     executed.clear()
     assert episode._first_graspable([failed], beliefs, {}) is None and executed == []
-    episode.close()
-
-
-@pytest.mark.slow
-def test_a_round_told_to_takes_a_confirmed_poses_grasp_after_a_failure_before_a_seen_top_one():
-    world, can, can_belief, (x, y) = _a_can_and_a_place_20_cm_beside_it()
-    # A bottle there whose pose the scene did not confirm: only the grasps over its seen top
-    # are confident.
-    T_bottle = np.eye(4)
-    T_bottle[:3, 3] = [x, y, 0.04]
-    bottle = ObjectBelief(99, "bottle", T_bottle, np.array([0.05, 0.08, 0.05]),
-                          cylinder_points([x, y, 0.0], 0.025, 0.08), pose_trusted=False)
-    episode = Episode(world, OracleEstimator(world))
-    episode.config = replace(episode.config, planner=PlannerConfig(surest_after_a_failure=True))
-    executed = []
-    episode.execute = lambda grasp: executed.append(grasp) or PickResult(
-        grasp.object_id, "", True, "")
-    beliefs = {bottle.object_id: bottle, can.id: can_belief}
-    episode._first_graspable([bottle, can_belief], beliefs, {})
-    episode._first_graspable([bottle, can_belief], beliefs, {}, surest_first=True)
-    assert [(g.object_id, g.source) for g in executed][0] == (99, "seen-top")
-    assert executed[1].object_id == can.id and executed[1].source in ("top", "side")
-    # With no confirmed pose on the table, the seen top is still tried.
-    episode._first_graspable([bottle], {99: bottle}, {}, surest_first=True)
-    assert executed[2].object_id == 99
-    # ... and without the option the pick order stands (the default).
-    episode.config = replace(episode.config, planner=PlannerConfig())
-    episode._first_graspable([bottle, can_belief], beliefs, {}, surest_first=True)
-    assert executed[3].object_id == 99
     episode.close()

@@ -15,7 +15,7 @@ from grasping.planner import (
 )
 from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 from scenes.registry import make_instance
-from tests.grasping.shapes import box_points, cylinder_points, spilled_mask_points, upright
+from tests.grasping.shapes import cylinder_points, spilled_mask_points, upright
 
 HOME = tcp_pose([0.3, 0.0, 0.5], [0, 0, -1], [0, 1, 0])
 
@@ -240,23 +240,6 @@ def test_an_untrusted_pose_ranks_the_grasps_off_the_seen_points_first():
     # Of those, only the ones off the seen points count as confident; all of a trusted pose.
     assert {g.source for g in ranked if is_confident(g, untrusted)} == {"seen-top"}
     assert all(is_confident(g, trusted) for g in candidate_grasps(trusted, [], HOME))
-
-
-def test_seen_top_first_ranks_a_categorys_seen_top_grasps_first_under_a_confirmed_pose():
-    points = box_points([0.5, 0.0], [0.06, 0.025, 0.04])
-    camera = ObjectBelief(0, "camera", upright(0.5, 0.0, 0.0, 0.04),
-                          np.array([0.12, 0.08, 0.05]), points)
-    assert pose_confident(camera)
-    assert candidate_grasps(camera, [], HOME)[0].source == "body"  # the default: off
-    first = PlannerConfig(seen_top_first=("camera",))
-    ranked = candidate_grasps(camera, [], HOME, first)
-    assert ranked[0].source == SEEN_TOP and "body" in {g.source for g in ranked}
-    assert all(is_confident(g, camera) for g in ranked)
-    # Other categories keep their category's grasps first under a confirmed pose.
-    can_points = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
-    can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.054, 0.12, 0.054]),
-                       can_points)
-    assert candidate_grasps(can, [], HOME, first)[0].source == "top"
 
 
 def test_grasps_that_failed_on_an_object_are_not_planned_again():
