@@ -37,11 +37,11 @@ import mujoco
 import numpy as np
 
 from grasping.belief import ObjectBelief, pick_order
+from grasping.categories import grasps_of
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
 from grasping.perceive import perceive_frame
 from grasping.planner import Grasp, PlannerConfig, plan
 from grasping.report import ClearingRound, PickResult
-from grasping.seen_grasps import SHALLOW_CATEGORIES
 from grasping.success import HoldMonitor, SuccessConfig, com_height
 from perception.types import Detection
 from sim.render import Frame, FrameRenderer
@@ -258,7 +258,7 @@ class Episode:
         full-depth ones took later (docs/decisions/clearing-round-retries.md)."""
         planner = self.config.planner
         passes = [(order, False),
-                  ([t for t in order if t.category in SHALLOW_CATEGORIES], True)]
+                  ([t for t in order if grasps_of(t.category).shallow_seen_top], True)]
         for targets, shallow in passes:
             for target in targets:
                 others = self.neighbours(beliefs, target)

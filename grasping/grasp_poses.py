@@ -20,7 +20,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from grasping.belief import ObjectBelief
-from grasping.grasps import GRIPPER_OPENING_M, turned_over
+from grasping.categories import turned_over
+from grasping.grasps import GRIPPER_OPENING_M
 from grasping.hand import FINGER_HALF, MIN_SWEEP_POINTS
 
 UPSIDE_DOWN_SIN = 0.5
@@ -77,10 +78,10 @@ def upright_frame(target: ObjectBelief) -> tuple[np.ndarray, tuple[str, ...] | N
     """The pose to place the category's grasps by, and which grasps (None: all).
 
     An object whose up axis points more than 30 deg below the horizon and whose grasped
-    features look the same turned over (`grasps.TURNED_OVER`: an upside-down mug's handle,
-    a camera on its top) is grasped as the same object standing up: its pose turned by the
-    half turn, and only the grasps that still hold. Its own grasps would all come from
-    below. An object lying on its side keeps its own.
+    features look the same turned over (`grasping.categories.CategoryGrasps.turned_over`:
+    an upside-down mug's handle, a camera on its top) is grasped as the same object
+    standing up: its pose turned by the half turn, and only the grasps that still hold. Its
+    own grasps would all come from below. An object lying on its side keeps its own.
     """
     turn = turned_over(target.category)
     if turn is None or target.T_world_obj[2, 1] >= -UPSIDE_DOWN_SIN:

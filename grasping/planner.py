@@ -71,10 +71,11 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from grasping.belief import ObjectBelief, pose_confident
+from grasping.categories import canonical_grasps, grasps_of
 from grasping.grasp_poses import TOP_DOWN_COS, down_to_seen_top, levelled, upright_frame
-from grasping.grasps import GRIPPER_OPENING_M, canonical_grasps
+from grasping.grasps import GRIPPER_OPENING_M
 from grasping.hand import hand_boxes, hits, lowest_z, observed_width
-from grasping.seen_grasps import SEEN_TOP, SHALLOW_CATEGORIES, seen_top_grasps
+from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
 UNTRUSTED_SEEN_BONUS = 1.6
@@ -168,7 +169,7 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
     category's canonical grasps posed by the estimate, and top-down grasps over the seen
     top (`grasping.seen_grasps`), ranked below them; ``confident_only``: none placed by a
     pose the scene did not confirm (`is_confident`), which are then not even posed;
-    ``shallow``: the seen-top grasps of `SHALLOW_CATEGORIES` at their shallow depth too."""
+    ``shallow``: the seen-top grasps at their shallow depth too, where the category allows."""
     T, kept = upright_frame(target)
     points = None
     if target.points_world is not None and len(target.points_world):
@@ -187,8 +188,8 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
         poses.append((g.name, pose, g.width, g.prior))
     for name, pose, prior in seen_top_grasps(target.points_world, target.seen_from,
                                              drop_spill=target.mask_spills,
-                                             shallow=shallow and target.category
-                                             in SHALLOW_CATEGORIES):
+                                             shallow=shallow and grasps_of(
+                                                 target.category).shallow_seen_top):
         # Its feature is what the sweep sees (`_fit` takes the smaller of the two).
         first = not pose_confident(target)
         poses.append((name, pose, GRIPPER_OPENING_M,

@@ -57,9 +57,8 @@ SHALLOW_PENALTY = 1.0
 """Prior lost by a grasp at `SHALLOW_DEPTH_M`: it ranks below every grasp at the full depth, a
 fallback. Single cameras dropped as a pile (seeds 0-39, ground-truth poses, the pose not
 trusted): shallow grasps held 4 of the 4 that had no grasp at full depth; mugs, 3 of 7 (3
-dropped, 1 missed), hence `SHALLOW_CATEGORIES`."""
-SHALLOW_CATEGORIES = ("camera",)
-"""Categories that are tried at `SHALLOW_DEPTH_M` too."""
+dropped, 1 missed), hence only where a category says so
+(`grasping.categories.CategoryGrasps.shallow_seen_top`)."""
 MIN_POINTS = 30
 """Fewer observed points than this give no grasp."""
 ALONG_VIEW_PENALTY = 0.3

@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from grasping.grasps import RIM_ACROSS_DEG, RIM_DEPTH_M, canonical_grasps, laptop_lid_grasps
+from grasping.categories import canonical_grasps
+from grasping.categories.laptop import laptop_grasps
+from grasping.categories.mug import RIM_ACROSS_DEG
+from grasping.grasps import RIM_DEPTH_M
 
 SIZE = np.array([0.32, 0.22, 0.24])
 
@@ -33,7 +36,7 @@ def _laptop_points(lid_angle_deg: float, heading_error_deg: float, seed: int = 0
 def test_the_lid_grasp_closes_across_the_lid_at_its_top_edge_despite_a_heading_error():
     for angle, error in ((95.0, 0.0), (120.0, 25.0), (110.0, -40.0)):
         points, edge, normal, up = _laptop_points(angle, error)
-        grasps = laptop_lid_grasps(SIZE, points)
+        grasps = laptop_grasps(SIZE, points)
         assert [g.name for g in grasps] == ["lid"] * 3 + ["lid_side"] * 2
         for side in grasps[3:]:  # across the hinge, closing across the lid
             assert abs(side.T_obj_tcp[:3, 1] @ normal) > np.cos(np.deg2rad(3))
@@ -49,17 +52,17 @@ def test_the_lid_grasp_closes_across_the_lid_at_its_top_edge_despite_a_heading_e
 
 def test_a_closed_laptop_or_a_cloud_without_a_lid_has_no_lid_grasp():
     points, *_ = _laptop_points(100.0, 0.0)
-    assert laptop_lid_grasps(np.array([0.32, 0.03, 0.24]), points) == []
+    assert laptop_grasps(np.array([0.32, 0.03, 0.24]), points) == []
     base_only = points[points[:, 1] < -SIZE[1] / 2 + 0.02]
-    assert laptop_lid_grasps(SIZE, base_only) == []
-    assert laptop_lid_grasps(SIZE, None) == []
+    assert laptop_grasps(SIZE, base_only) == []
+    assert laptop_grasps(SIZE, None) == []
 
 
 def test_a_laptop_turned_over_onto_its_lid_has_no_lid_grasp():
     points, *_ = _laptop_points(110.0, 0.0)
-    assert laptop_lid_grasps(SIZE, points, np.array([0.0, 1.0, 0.0]))
+    assert laptop_grasps(SIZE, points, np.array([0.0, 1.0, 0.0]))
     turned_over = np.array([0.0, -0.6, 0.8])  # the canonical y axis 127 deg from the table's up
-    assert laptop_lid_grasps(SIZE, points, turned_over) == []
+    assert laptop_grasps(SIZE, points, turned_over) == []
 
 
 def test_a_mug_lying_on_its_side_gets_rim_pinches_from_above():

@@ -3,7 +3,8 @@ import pytest
 import trimesh
 
 from grasping.belief import ObjectBelief, pose_confident
-from grasping.grasps import canonical_grasps, tcp_pose
+from grasping.categories import canonical_grasps
+from grasping.grasps import tcp_pose
 from grasping.hand import boxes_overlap, hand_boxes
 from grasping.planner import (
     PlannerConfig,
