@@ -7,6 +7,7 @@ at the centre of the tight axis-aligned box of the upright object, +y up.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
@@ -22,11 +23,30 @@ if TYPE_CHECKING:
     from scenes.uv import FaceUV
 
 CATEGORIES = ("bottle", "bowl", "camera", "can", "laptop", "mug")
-"""The six NOCS categories, in NOCS order: the index is the category id."""
-SYMMETRIC_CATEGORIES = frozenset({"bottle", "bowl", "can"})
-"""Categories symmetric about their canonical y axis (mugs only when the handle is hidden)."""
-LYING_CATEGORIES = frozenset({"bottle", "can"})
-"""Categories that may rest on their side."""
+"""The six NOCS categories, in NOCS order: the index is the category id. What each one is
+(its generator, painter and traits) is its module's in `scenes.categories`."""
+HANDLE_PART = "handle"
+"""The name of a part whose visibility decides whether a view shows the object's handle
+(a mug without it in view is symmetric about y)."""
+
+
+@dataclass(frozen=True)
+class CategorySpec:
+    """One category: how its instances are made and painted, and what they are like."""
+
+    name: str
+    make: Callable[[int], ObjectInstance]
+    """``instance seed -> ObjectInstance`` (untextured), deterministic."""
+    paint: Callable[[ObjectInstance, np.random.Generator], list[Part]]
+    """``(instance, rng) -> its parts with textures`` (`scenes.textures.dress`)."""
+    symmetric: bool = False
+    """Symmetric about its canonical y axis."""
+    symmetric_without_handle: bool = False
+    """Symmetric about y in a view that does not show its handle (`HANDLE_PART`)."""
+    may_lie: bool = False
+    """Spread scenes lay it on its side at times."""
+    one_per_scene: bool = False
+    """A scene holds one at most (an open laptop covers a quarter of the pick area)."""
 
 
 class UnknownCategory(UserError, ValueError):
@@ -118,10 +138,6 @@ class ObjectInstance:
     def scale(self) -> float:
         """NOCS scale: the diagonal of the bounding box (m)."""
         return float(np.linalg.norm(self.size))
-
-    @property
-    def symmetric(self) -> bool:
-        return self.category in SYMMETRIC_CATEGORIES
 
     def mesh(self) -> trimesh.Trimesh:
         """All visual parts as one mesh (canonical frame)."""

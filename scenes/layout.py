@@ -26,8 +26,8 @@ from scipy.spatial.transform import Rotation
 
 from scenes.errors import UserError
 from scenes.footprints import canonical_footprint, placed_footprint, polygon_gap
-from scenes.instance import CATEGORIES, LYING_CATEGORIES, ObjectInstance, check_category
-from scenes.registry import make_instance
+from scenes.instance import CATEGORIES, ObjectInstance, check_category
+from scenes.registry import make_instance, spec
 from scenes.splits import SPLITS, instance_seed_for, scene_seed_for
 
 MAX_OBJECTS = 12
@@ -108,15 +108,14 @@ def sample_layout(seed: int, n_objects: int, categories: Sequence[str] | None = 
     # repeats a training layout.
     rng = np.random.default_rng(scene_seed_for(split, seed))
     order = [categories[i] for i in rng.permutation(len(categories))]
-    # A scene holds one laptop at most: open, one covers a quarter of the pick area,
-    # and twelve objects leave no room for a second.
-    again = [c for c in order if c != "laptop"] if len(order) > 1 \
-        else order
+    # A scene holds one laptop at most (`CategorySpec.one_per_scene`): open, one covers a
+    # quarter of the pick area, and twelve objects leave no room for a second.
+    again = [c for c in order if not spec(c).one_per_scene] if len(order) > 1 else order
     drawn = []
     for k in range(n_objects):
         category = order[k] if k < len(order) else again[(k - len(order)) % len(again)]
         inst_seed = instance_seed_for(split, int(rng.integers(1 << 30)))
-        lying = category in LYING_CATEGORIES and rng.random() < lying_probability
+        lying = spec(category).may_lie and rng.random() < lying_probability
         drawn.append((category, inst_seed, lying and layout == "spread"))
     if retry:
         rng = np.random.default_rng([scene_seed_for(split, seed), retry])

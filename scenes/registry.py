@@ -1,29 +1,59 @@
-"""The category registry: one generator per NOCS category, and `make_instance`.
+"""The category registry: every module of `scenes.categories`, found by its ``SPEC``.
 
-The generators import the shared types of `scenes.instance`; this module
-lists the generators, so no module is both imported by and importing them.
+    spec("mug").make(seed)      # the generator; make_instance(category, seed) dresses it
+    is_symmetric("mug", handle_visible=False)
+
+A category module holds everything the scenes layer knows of one category
+(`scenes.instance.CategorySpec`: its generator, its painter, its traits); a
+seventh category adds one module there and its name to `CATEGORIES`. The
+modules are imported on first use: they load trimesh (0.5 s), which the
+perception API, needing only category names, never pays for.
 """
 
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+import importlib
+import pkgutil
 
-from scenes.instance import ObjectInstance, check_category
-
-Generator = Callable[[int], ObjectInstance]
-"""``instance seed -> ObjectInstance``, deterministic."""
+from scenes.instance import CATEGORIES, CategorySpec, ObjectInstance, check_category
 
 
 @functools.cache
-def generators() -> dict[str, Generator]:
-    """Category name -> its generator."""
-    # Imported on first use: the generators load trimesh (0.5 s), which the
-    # perception API, needing only category names, never pays for.
-    from scenes.categories import bottle, bowl, camera, can, laptop, mug
+def specs() -> dict[str, CategorySpec]:
+    """Category name -> its spec, in `CATEGORIES` order."""
+    import scenes.categories
 
-    return {"bottle": bottle.make_bottle, "bowl": bowl.make_bowl, "camera": camera.make_camera,
-            "can": can.make_can, "laptop": laptop.make_laptop, "mug": mug.make_mug}
+    found = {}
+    for info in pkgutil.iter_modules(scenes.categories.__path__):
+        module = importlib.import_module(f"scenes.categories.{info.name}")
+        found[module.SPEC.name] = module.SPEC
+    missing = sorted(set(CATEGORIES) - set(found))
+    if missing:
+        raise RuntimeError(f"no module of scenes.categories describes {', '.join(missing)}")
+    return {name: found[name] for name in CATEGORIES}
+
+
+def spec(category: str) -> CategorySpec:
+    """The spec of ``category`` (`UnknownCategory` for a name outside `CATEGORIES`)."""
+    return specs()[check_category(category)]
+
+
+def generators() -> dict[str, object]:
+    """Category name -> its generator (``seed -> ObjectInstance``, untextured)."""
+    return {name: s.make for name, s in specs().items()}
+
+
+def is_symmetric(category: str, handle_visible: bool = True) -> bool:
+    """Whether a view of a ``category`` object is symmetric about its y axis: the category
+    is, or it is but for a handle the view does not show."""
+    s = spec(category)
+    return s.symmetric or (s.symmetric_without_handle and not handle_visible)
+
+
+def categories_where(trait: str) -> tuple[str, ...]:
+    """The categories whose spec has ``trait`` (a `CategorySpec` flag) set."""
+    return tuple(name for name, s in specs().items() if getattr(s, trait))
 
 
 @functools.lru_cache(maxsize=256)
@@ -32,4 +62,5 @@ def make_instance(category: str, seed: int) -> ObjectInstance:
     treat its meshes and images as read-only). The world decides whether the textures show."""
     from scenes.textures import dress
 
-    return dress(generators()[check_category(category)](int(seed)))
+    s = spec(category)
+    return dress(s.make(int(seed)), s.paint)

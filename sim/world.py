@@ -14,9 +14,8 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from scenes.categories.mug import HANDLE_PART
 from scenes.errors import UserError
-from scenes.instance import ObjectInstance, Primitive
+from scenes.instance import HANDLE_PART, ObjectInstance, Primitive
 from scenes.layout import Placement, sample_layout
 from scenes.looks import scene_look
 from scenes.registry import make_instance

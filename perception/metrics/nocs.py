@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from scenes.instance import CATEGORIES, SYMMETRIC_CATEGORIES
+from scenes.instance import CATEGORIES
+from scenes.registry import is_symmetric
 
 IOU_THRESHOLDS = (0.25, 0.50, 0.75)
 POSE_THRESHOLDS = ((5, 2), (5, 5), (10, 2), (10, 5))
@@ -101,11 +102,6 @@ def legacy_nocs_iou(R_a, t_a, size_a, R_b, t_b, size_b) -> float:
 def _rot_y(theta: float) -> np.ndarray:
     c, s = np.cos(theta), np.sin(theta)
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def is_symmetric(category: str, handle_visible: bool) -> bool:
-    """Symmetric about y for the metrics: bottle, bowl, can; a mug when its handle is hidden."""
-    return category in SYMMETRIC_CATEGORIES or (category == "mug" and not handle_visible)
 
 
 def box_iou(pred, gt, symmetric: bool, legacy: bool = False) -> float:

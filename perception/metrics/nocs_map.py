@@ -30,10 +30,10 @@ from perception.metrics.nocs import (
     METRIC_KEYS,
     POSE_THRESHOLDS,
     box_iou,
-    is_symmetric,
     rotation_error_deg,
 )
 from scenes.instance import CATEGORIES
+from scenes.registry import is_symmetric
 
 POSE_MATCH_IOU = 0.1
 """3D IoU at which predictions are matched to objects before their pose is judged."""

@@ -93,53 +93,39 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from perception.pose.preprocess import MIN_POINTS, masked_points
+from perception.table.categories import rules_of
 from perception.table.fits import (
     TURN_OVER,
     angle_deg,
-    centre_on_cylinder,
     cut_by_border,
-    extend_hidden_sides,
-    flat_part_height,
     low_enough_to_lie,
-    lying_body,
-    lying_handle,
     off_table,
-    open_end,
     open_side_up,
-    rolled_to,
-    round_width,
     seen_top,
-    snap_to_footprint,
-    snap_to_handle,
     top_roundness,
     top_strip_axis,
     turn_onto,
 )
-from perception.table.plane import Footprint, TablePlane, footprint
+from perception.table.plane import TablePlane, footprint
 from perception.types import PoseEstimate
-from scenes.instance import LYING_CATEGORIES
 
 
 @dataclass(frozen=True)
 class TableRefineConfig:
-    """When and how the table refinement corrects an estimate."""
+    """When and how the table refinement corrects an estimate (thresholds; which category
+    each applies to is its rules' in `perception.table.categories`, and the measurements
+    behind each value are in docs/decisions/table-refinement.md)."""
 
     enabled: bool = True
     """Refine the network's estimates against the table plane (off: the network alone)."""
     upright_deg: float = 25.0
     """Estimated up axis within this of the table normal: the object stands upright."""
     lying_deg: float = 25.0
-    """Bottle or can up axis within this of the table plane: it lies on its side."""
+    """Up axis within this of the table plane: an object that may lie lies on its side."""
     yaw_deg: float = 25.0
     """Footprint side within this of the estimated x: take the yaw from the footprint."""
-    box_categories: tuple[str, ...] = ("camera", "laptop")
-    """Categories whose canonical box is the footprint rectangle of their points."""
-    hidden_side_categories: tuple[str, ...] = ("laptop",)
-    """Box categories whose footprint may miss a hidden part (a laptop's base behind its lid)."""
     hidden_side_ratio: float = 1.3
     """Network extent above this times the footprint's: that part of the footprint is hidden."""
-    cylinder_categories: tuple[str, ...] = ("can",)
-    """Upright categories whose side is a cylinder: the centre comes from a circle fit."""
     handle_deg: float = 45.0
     """Mug handle within this of the estimated x: take the yaw from the handle."""
     handle_margin_m: float = 0.012
@@ -150,121 +136,28 @@ class TableRefineConfig:
     border_px: int = 2
     """A mask within this many pixels of the image's edge (at least 1: touching it) is cut
     off by it."""
-    lay_mugs_flat: bool = True
-    """Lay a mug flat like a bottle or a can where the network's axis lies within
-    ``lying_deg`` of the table plane and the seen top no higher than the body's diameter
-    allows: a pile lays many mugs on their side, and only a pose the scene confirmed places
-    the pinches of a rim (`planner`). Its diameter, the axis's place across the table and
-    which end is the mouth are read off the points (`lying_body`, `open_end`): the network
-    made lying mugs 1-2 cm too narrow, and put one's mouth at its base. Of 24 single mugs
-    that a pile laid on their side (seeds 0-39, detector masks), 9 were laid flat and 9
-    picked, against 7 picked before; the network called 10 of the others upright."""
-    mug_strip_axis: bool = True
-    """Lay a mug flat along its top's strip (`top_strip_axis`) where the network's axis is
-    not near level but the points say the mug lies: its top a strip (`top_roundness` below
-    ``level_top_ratio``) no higher than its body's diameter allows. Without it such mugs, the
-    top test refusing them as upright, were left as the network gave them, and only the
-    seen-top grasps, across bodies most of which are wider than the opening, were tried: 3 of
-    20 clearing rounds of 5-object piles (seeds 500-519) ended on a lone mug lying so. Where
-    the points do not tell which end is the mouth (`open_end`), the mug is still left alone:
-    the network's end says nothing once its axis is not the strip's. On 120 pile val frames
-    (with `lying_handle`) the mugs' 10 deg 5 cm read 30.1 against 19.5 (renderer's masks)
-    and 15.0 against 13.3 (detector's)."""
-    lying_handle: bool = True
-    """Roll a mug laid flat about its axis to the handle its points show (`lying_handle`):
-    the network's roll of a lying mug is its own, and its box then reaches out the wrong
-    way (with `mug_strip_axis`, before the axis was put one radius up, the pile val mugs'
-    IoU50 read 72.6 with the roll and 60.2 without). Where no handle shows, it is put
-    level on the body's far side from the camera, where it is hidden (pile val mugs: IoU50
-    74.3 against 72.6 and 54.9 against 51.3, renderer's and detector's masks; 10 deg 5 cm
-    the same)."""
     lying_margin: float = 0.3
-    """A bottle or can whose seen top rises above its diameter times 1 + this is not lying
-    on the table (in a pile it leans on another): it keeps the network's tilt."""
-    open_categories: tuple[str, ...] = ("bowl", "mug")
-    """Categories open at the top: upright or upside down is read from the points."""
+    """A body whose seen top rises above its diameter times 1 + this is not lying on the
+    table (in a pile it leans on another): it keeps the network's tilt."""
     open_depth: float = 0.3
     """An open vessel's middle lies this fraction of its height below its top (its inside);
     an upturned one's middle is its top."""
-    level_top_categories: tuple[str, ...] = ("mug",)
-    """Open vessels that must show a level top to be taken as upright or upside down
-    (`top_roundness`). Not bowls: a bowl half hidden in a pack or a pile shows a sliver of
-    its rim (in 40 packs of val scenes, 5 of 27 upright bowls read below the threshold)."""
     level_top_ratio: float = 0.25
-    """A vessel whose top's roundness (`top_roundness`) is below this lies or leans (its top
-    is the strip of its highest side): it is left as the network gave it. In 60 ten-object
-    val piles (the detector's masks) the refinement took 28 mugs as upright or upside down
-    without the test, 21 of them wrongly, and 11 with it, 4 wrongly (the 7 right ones kept);
-    in 40 five-object val packs it kept all 24 upright mugs. A mug cut by the image's edge
-    shows only part of its top and is not tested (tested, the 600 spread test frames'
-    mugs read 90.8 % at 10 deg 5 cm, against 93.2 % untested)."""
+    """A top whose roundness (`top_roundness`) is below this is a strip or a sliver, not a
+    level ring: the object lies or leans."""
     seen_height_ratio: float = 1.25
-    """An estimate near upright (or upside down) whose seen height, its points' top above
-    the table, is less than the network's height over this does not stand as called: a
-    bottle lying in a pile that the network calls upright shows a third of its height. It
-    is left as the network gave it. (In 160 frames of ten-object val piles 7 bottles, 2 cans
-    and 2 cameras were so, all snapped more than 30 deg off; in 200 spread val frames 2
-    cameras, both as far off. A seen height above the network's is a weaker sign: the
-    network makes upright bowls short, spread val bowls reading up to 1.37 times its
-    height, and a test at 1.4 times moved the val piles' bowls 2.2 points up at 10 deg
-    5 cm and the test piles' not at all; it is not made.)"""
-    height_categories: tuple[str, ...] = ("bottle", "can", "camera")
-    """Categories whose seen height is tested: those that can lie with their height across
-    the table. Not a bowl's: the network often makes a bowl taller than it is (on the test
-    piles the test cost 3 bowls of 138), and a bowl does not lie on its side; not a mug's
-    (its top is tested for level); not a laptop's, whose height is its lid's angle, which
-    the network reads poorly."""
-    wide_categories: tuple[str, ...] = ("bowl",)
-    """Categories wider than tall standing up, whose seen height is tested against their
-    width for a lean (`_leans`: `wide_height_ratio`, `sliver_height_ratio`)."""
+    """An estimate called upright whose seen height times this falls short of the network's
+    height does not stand as called."""
     wide_height_ratio: float = 0.75
-    """A bowl taken as upright whose points rise higher above the table than this times its
-    width (`round_width`) is tilted against another (the generated bowls are at most 0.67 times
-    as tall as wide): it is left as the network gave it. In 160 frames of ten-object val
-    piles (renderer masks) the upright case levelled 66 bowls: the 40 level ones rose at most
-    0.66 times the network's width, and of the 26 tilted 16-154 deg, all levelled wrongly,
-    the test leaves 13 (every one tilted 40 deg or more; the network was wrong on them too).
-    In 200 spread val frames it leaves 1 of 125 level bowls, right either way, and in 120
-    five-object packed val frames none of 64. Upside-down bowls are not tested: the
-    network's width of one is poor (two levelled right read 0.80 and 0.92 times it)."""
+    """A bowl called upright whose points rise higher than this times its width leans on
+    another (the generated bowls are at most 0.67 times as tall as wide)."""
     sliver_height_ratio: float = 0.5
-    """A bowl taken as upright whose points rise higher than this times its width and whose
-    top (`top_roundness`) is a sliver, below ``level_top_ratio``, leans too: tilted 16-32
-    deg, its rim's high side is its top. In the same val piles the 13 bowls that the
-    upright case still levelled, all wrongly, read 0.53-0.69 with a roundness of 0.02-0.11;
-    the level ones with a top below 0.25 (half hidden by a neighbour or the image's edge)
-    read 0.38-0.47 in the piles and 0.34 in the packs. Not tested where the image's edge
-    cuts the bowl (its rim shows in part): 4 of the 124 level bowls of the spread val
-    frames were so cut, with a sliver of a top and up to 0.60; it leaves 10 of the 13."""
+    """A bowl called upright rising higher than this times its width with a sliver of a top
+    (below ``level_top_ratio``) leans too."""
     turned_laptop_m: float = 0.011
     """A laptop whose flat part (the median height of its points within 3 cm of its lowest)
-    lies lower than this above the table is a lid, not a base: the laptop lies turned over
-    on its lid's back and is left as the network gave it."""
-
-
-def body_diameter(category: str, size: np.ndarray) -> float:
-    """Diameter (m) of the revolved body of a ``category`` object of box ``size`` (x, y, z):
-    a mug's box reaches out to its handle along x, so its body is z wide."""
-    return float(size[2] if category == "mug" else size[0])
-
-
-def body_axis_offset(category: str, size: np.ndarray) -> np.ndarray:
-    """(3,) canonical offset from the box centre to the body's axis: toward -x for a mug,
-    whose handle widens its box toward +x (`grasping.grasps`), zero otherwise."""
-    if category != "mug":
-        return np.zeros(3)
-    return np.array([(float(size[2]) - float(size[0])) / 2, 0.0, 0.0])
-
-
-def _leans(points: np.ndarray, plane: TablePlane, box: Footprint, size: np.ndarray,
-           config: TableRefineConfig, cut: bool) -> bool:
-    """Whether a bowl called upright leans against another: its points rise higher than a
-    level bowl's would (`wide_height_ratio`), or less high but with a top that is a sliver,
-    not a rim's ring (`sliver_height_ratio`; not where the image's edge cuts the rim)."""
-    height = box.top / round_width(size, box)
-    return height > config.wide_height_ratio or (
-        not cut and height > config.sliver_height_ratio
-        and top_roundness(points, plane) < config.level_top_ratio)
+    lies lower than this above the table is a lid, not a base: turned over, it is left as
+    the network gave it."""
 
 
 def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlane,
@@ -273,81 +166,48 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     ``cut`` whether its mask reaches the image's edge (`cut_by_border`)."""
     if not estimate.valid:
         return estimate
+    rules = rules_of(estimate.category)
     n = plane.normal
     R, t, size = estimate.R, estimate.t, estimate.size.copy()
     if off_table(estimate, points, plane, config.off_table_m):
         return estimate
     tilt = angle_deg(R[:, 1], n)
-    mug = estimate.category == "mug"
-    lies = estimate.category in LYING_CATEGORIES or (mug and config.lay_mugs_flat)
-    low = lies and low_enough_to_lie(points, plane, body_diameter(estimate.category, size),
-                                     config.lying_margin)
+    diameter = rules.body(size)[0]
+    low = rules.lies and low_enough_to_lie(points, plane, diameter, config.lying_margin)
     axis, along_strip = None, False
     if low and abs(90.0 - tilt) < config.lying_deg:
         axis = R[:, 1] - (R[:, 1] @ n) * n
-    elif (low and mug and config.mug_strip_axis and not cut and len(points) >= MIN_POINTS
-          and seen_top(points, plane) < (size[1] + size[2]) / 2
+    elif (low and rules.strip_lies and not cut and len(points) >= MIN_POINTS
+          and seen_top(points, plane) < (size[1] + diameter) / 2
           and top_roundness(points, plane) < config.level_top_ratio):
-        # Lower than halfway from the network's diameter up to its height: a mug standing
-        # shows its height (a spread val mug whose rim read as a strip was laid flat before
-        # this test).
+        # Lower than halfway from the network's diameter up to its height: an object standing
+        # shows its height.
         axis, along_strip = top_strip_axis(points, plane), True  # whatever the network's tilt
         if axis is not None and axis @ R[:, 1] < 0:
-            axis = -axis  # the nearer way round; only `open_end` tells the mouth
+            axis = -axis  # the nearer way round; only the points tell the mouth
     if axis is not None:
         R = turn_onto(R[:, 1], axis / np.linalg.norm(axis)) @ R
-        # The body's axis, one radius above the table (a mug's box reaches out to its handle).
-        offset = R @ body_axis_offset(estimate.category, size)
-        on_axis, diameter = t + offset, body_diameter(estimate.category, size)
-        if mug:
-            on_axis, diameter = lying_body(points, plane, R[:, 1], on_axis, diameter,
-                                           size[1])
-            # One radius up: the points' inside and outside are measured from the axis.
-            on_axis = on_axis + (diameter / 2 - plane.height(on_axis)) * n
-            size[0] += diameter - size[2]  # the handle keeps its reach
-            size[2] = diameter
-            offset = R @ body_axis_offset(estimate.category, size)
-            mouth = open_end(points, R[:, 1], on_axis, diameter / 2)
-            if mouth is None and along_strip:
-                # The network's axis is not the strip's, so nothing says which end opens,
-                # and a rim pinch at the base misses.
+        on_axis = t + R @ rules.body(size)[1]  # the body's axis (a mug's box reaches out)
+        if rules.lay_flat is not None:
+            laid = rules.lay_flat(points, plane, R, on_axis, diameter, size, config,
+                                  along_strip)
+            if laid is None:
                 return estimate
-            if mouth == -1.0:
-                R = R @ TURN_OVER  # its mouth at the other end, the handle kept
-            if config.lying_handle:
-                handle = lying_handle(points, R[:, 1], on_axis, diameter / 2, size[1],
-                                      config.handle_margin_m)
-                if handle is None:
-                    # Unseen, it is not on the side the camera (the frame's origin) looks
-                    # at: level, on the far side.
-                    across = np.cross(n, R[:, 1])
-                    handle = np.sign(across @ on_axis or 1.0) * across / np.linalg.norm(across)
-                R = rolled_to(R, handle)
-                offset = R @ body_axis_offset(estimate.category, size)
-        t = on_axis - offset + (diameter / 2 - plane.height(on_axis)) * n
+            R, on_axis, diameter, size = laid
+        t = on_axis - R @ rules.body(size)[1] + (diameter / 2 - plane.height(on_axis)) * n
         return replace(estimate, R=R, t=t, size=size, refinement="lying")
-    vessel = estimate.category in config.open_categories
-    estimated_upside_down = vessel and 180.0 - tilt <= config.upright_deg
+    estimated_upside_down = rules.open_top and 180.0 - tilt <= config.upright_deg
     if (tilt > config.upright_deg and not estimated_upside_down) or len(points) < MIN_POINTS:
         return estimate
-    if (estimate.category == "laptop"
-            and flat_part_height(points, plane) < config.turned_laptop_m):
-        return estimate  # turned over onto its lid's back
     box = footprint(points, plane)
     upside_down = estimated_upside_down
-    if vessel:
+    if rules.open_top:
         upright = open_side_up(points, plane, box, float(min(size[0], size[2])),
                                config.open_depth)
         upside_down = upside_down if upright is None else not upright
-    if (estimate.category in config.level_top_categories and not cut
-            and top_roundness(points, plane) < config.level_top_ratio):
-        return estimate  # on its side or leaning: its top is not level
-    if (not cut and estimate.category in config.height_categories
-            and box.top * config.seen_height_ratio < estimate.size[1]):
-        return estimate  # lying: not the upright it was called
-    if (estimate.category in config.wide_categories and not upside_down
-            and _leans(points, plane, box, size, config, cut)):
-        return estimate  # tilted against another: too tall, or its top the rim's high side
+    if not rules.stands(estimate=estimate, points=points, plane=plane, box=box, size=size,
+                        upside_down=upside_down, cut=cut, config=config):
+        return estimate  # lying, leaning or turned over: not what it was called
     if upside_down != estimated_upside_down:
         R = R @ TURN_OVER
     size[1] = max(box.top, estimate.size[1]) if cut else box.top
@@ -356,27 +216,11 @@ def refine_estimate(estimate: PoseEstimate, points: np.ndarray, plane: TablePlan
     if upside_down:  # boxed as an upright one is, turned over
         return replace(estimate, R=R, t=t, size=size, refinement="upside-down")
     refinement = "upright"
-    if estimate.category in config.box_categories:
-        snapped = snap_to_footprint(R, box, config.yaw_deg)
+    if rules.snap is not None:
+        snapped = rules.snap(R, t, size, points, plane, box, estimate, config)
         if snapped is None:
             return estimate  # no side of the footprint where the box should have one
-        R, (size[0], size[2]) = snapped
-        t = box.centre + size[1] / 2 * n
-        if estimate.category in config.hidden_side_categories:
-            t, size = extend_hidden_sides(R, t, size, estimate.t, estimate.size,
-                                           config.hidden_side_ratio)
-        refinement = "upright+footprint"
-    elif estimate.category == "mug":
-        snapped = snap_to_handle(R, t, size, points, plane, box.top,
-                                   config.handle_margin_m, config.handle_deg)
-        if snapped is not None:
-            R, t = snapped
-            refinement = "upright+handle"
-    elif estimate.category in config.cylinder_categories:
-        centred = centre_on_cylinder(R, t, size, points, plane, box.top)
-        if centred is not None:
-            t = centred
-            refinement = "upright+circle"
+        R, t, size, refinement = snapped
     return replace(estimate, R=R, t=t, size=size, refinement=refinement)
 
 

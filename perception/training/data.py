@@ -36,7 +36,8 @@ from perception.shards import (
 from perception.types import Detection
 from scenes.errors import UserError
 from scenes.files import atomic_write
-from scenes.instance import SYMMETRIC_CATEGORIES, category_id
+from scenes.instance import category_id
+from scenes.registry import spec
 from sim.parallel import Parallelism
 
 FORMAT_VERSION = 2
@@ -178,7 +179,7 @@ def _collect(rows, world, view, frame: int, config: GenConfig, masks: dict[int, 
                             ("pixel_index", sample.pixel_index.astype(np.int32)),
                             ("nocs", nocs.astype(np.float16)), ("R", R), ("t", t),
                             ("size", size), ("category", category_id(obj.category)),
-                            ("symmetric", obj.category in SYMMETRIC_CATEGORIES),
+                            ("symmetric", spec(obj.category).symmetric),
                             ("handle_visible", view.handle_visible.get(obj.id, False)),
                             ("frame", frame), ("object_id", obj.id),
                             ("instance_seed", obj.placement.instance_seed), ("up", up),

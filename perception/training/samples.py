@@ -15,8 +15,7 @@ from perception.pose.geometry import canonical_symmetric_rotation
 from perception.shards import BadShard, read_meta
 from perception.training.data import load_shard, tilted_mask
 from scenes.instance import CATEGORIES
-
-MUG = CATEGORIES.index("mug")
+from scenes.registry import spec
 
 
 class ShardPool:
@@ -165,7 +164,8 @@ def training_target_rotation(batch: dict, R_pred: torch.Tensor) -> torch.Tensor:
     near where it is undefined (its defining norm is 0.08-0.46 for upright
     bottles and cans), so the targets' x and z flipped from frame to frame.
     """
-    sym = batch["symmetric"] | ((batch["category"] == MUG) & ~batch["handle_visible"])
+    handled = torch.tensor([spec(c).symmetric_without_handle for c in CATEGORIES])
+    sym = batch["symmetric"] | (handled[batch["category"]] & ~batch["handle_visible"])
     R = batch["R"].clone()
     if sym.any():
         P = R_pred[sym].detach()

@@ -2,8 +2,10 @@
 
 import numpy as np
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng
+from scenes.instance import CategorySpec, ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import colour, cylinder_y, revolve
+from scenes.textures import canvas, contrast, grain, hsv, print_rows, revolved, rgb255, side_size
+from scenes.uv import CYLINDER_ATLAS, cylinder_cells
 
 SIZE_RANGE = {"diameter": (0.055, 0.068), "height": (0.17, 0.29)}
 """Body diameter fits the 8 cm gripper with a margin; heights of household bottles."""
@@ -67,3 +69,27 @@ def make_bottle(seed: int) -> ObjectInstance:
             body_r=body_r, body_h=body_h, shoulder_h=shoulder_h, neck_r=neck_r, neck_h=neck_h
         ),
     )
+
+
+def paint_bottle(inst: ObjectInstance, rng) -> list[Part]:
+    (body,) = inst.parts
+    glass = rgb255(body.rgba)
+    image, draw = canvas(CYLINDER_ATLAS, glass)
+    w, h = side_size()
+    lo, hi = rng.uniform(0.1, 0.25), rng.uniform(0.45, 0.6)  # label, from the bottom
+    paper = hsv(rng, s=(0.0, 0.7), v=(0.5, 1.0))
+    y0, y1 = h * (1 - hi), h * (1 - lo)
+    draw.rectangle((0, y0, w, y1), fill=paper)
+    ink = contrast(paper)
+    if rng.random() < 0.5:
+        draw.rectangle((0, y0 + 4, w, y0 + 10), fill=hsv(rng))
+    cx = rng.uniform(0.2, 0.8) * w
+    print_rows(draw, (cx - 70, y0 + 14, cx + 70, y1 - 6), rng, ink, rows=int(rng.integers(2, 4)))
+    cap = hsv(rng, v=(0.3, 0.9))
+    draw.rectangle((0, 0, w, h * 0.06), fill=cap)  # the cap, at the top of the neck
+    rows, cols = cylinder_cells(*CYLINDER_ATLAS)["top"]
+    draw.rectangle((cols.start, rows.start, cols.stop, rows.stop), fill=cap)
+    return [revolved(body, grain(np.asarray(image), rng, 0.05))]
+
+
+SPEC = CategorySpec("bottle", make_bottle, paint_bottle, symmetric=True, may_lie=True)

@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng
+from scenes.instance import CategorySpec, ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import colour, cylinder_y, revolve, shell_ring
+from scenes.textures import glaze_side, revolved, rgb255
 
 SIZE_RANGE = {"diameter": (0.12, 0.18), "height": (0.045, 0.08)}
 WALL_BANDS = 3
@@ -54,3 +55,11 @@ def make_bowl(seed: int) -> ObjectInstance:
         shininess=float(rng.uniform(0.3, 0.9)),
         params=dict(rim_r=rim_r, h=h, t=t, foot_r=foot_r, power=power),
     )
+
+
+def paint_bowl(inst: ObjectInstance, rng) -> list[Part]:
+    (body,) = inst.parts
+    return [revolved(body, glaze_side(rgb255(body.rgba), rng, bowl=True))]
+
+
+SPEC = CategorySpec("bowl", make_bowl, paint_bowl, symmetric=True)

@@ -7,8 +7,9 @@ turns 24-29 deg in a parallel gripper (GRASP-NOTES.md).
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng
+from scenes.instance import CategorySpec, ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import box_mesh, box_prim, colour
+from scenes.textures import box_image, boxed, cell_box, hsv, rgb255
 
 SIZE_RANGE = {"width": (0.28, 0.36), "depth": (0.19, 0.25), "angle_deg": (0.0, 130.0)}
 
@@ -58,3 +59,38 @@ def make_laptop(seed: int) -> ObjectInstance:
         shininess=float(rng.uniform(0.2, 0.7)),
         params=dict(w=w, depth=depth, base_t=base_t, lid_t=lid_t, angle_deg=np.rad2deg(angle)),
     )
+
+
+def paint_laptop(inst: ObjectInstance, rng) -> list[Part]:
+    base, lid = inst.parts
+    shell = rgb255(base.rgba)
+    key = tuple(int(c * 0.35) for c in shell) if sum(shell) > 240 else (25, 25, 28)
+    image, draw = box_image(shell, rng)
+    x0, y0, x1, y1 = cell_box(1, 1)                  # the top face: back at the top
+    rows, cols = 5, 14
+    kh, kw = (y1 - y0) * 0.5 / rows, (x1 - x0) * 0.9 / cols
+    for r in range(rows):
+        for c in range(cols):
+            kx, ky = x0 + 0.05 * (x1 - x0) + c * kw, y0 + 0.08 * (y1 - y0) + r * kh
+            draw.rectangle((kx + 0.6, ky + 0.6, kx + kw - 0.8, ky + kh - 0.8), fill=key)
+    tx = (x0 + x1) / 2
+    draw.rectangle((tx - 0.16 * (x1 - x0), y0 + 0.65 * (y1 - y0), tx + 0.16 * (x1 - x0),
+                    y0 + 0.92 * (y1 - y0)), outline=key, width=1)
+    lid_image, lid_draw = box_image(shell, rng)
+    x0, y0, x1, y1 = cell_box(1, 1, 0.3)             # the back of the lid: a logo
+    logo = hsv(rng, s=(0.0, 0.6), v=(0.6, 1.0)) if rng.random() < 0.7 else key
+    if rng.random() < 0.5:
+        lid_draw.ellipse((x0, y0, x1, y1), fill=logo)
+    else:
+        lid_draw.rounded_rectangle((x0, y0 + 10, x1, y1 - 10), radius=8, fill=logo)
+    x0, y0, x1, y1 = cell_box(1, -1, 0.04)           # the screen, facing the keys
+    lid_draw.rectangle((x0, y0, x1, y1), fill=(18, 20, 26) if rng.random() < 0.7
+                       else hsv(rng, s=(0.2, 0.5), v=(0.2, 0.45)))
+    # The lid is a box turned about the hinge (x) by the opening angle.
+    angle = np.deg2rad(inst.params["angle_deg"])
+    c, s = np.cos(angle), np.sin(angle)
+    lid_rotation = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])
+    return [boxed(base, image), boxed(lid, lid_image, lid_rotation)]
+
+
+SPEC = CategorySpec("laptop", make_laptop, paint_laptop, one_per_scene=True)

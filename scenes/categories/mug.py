@@ -3,11 +3,11 @@
 import numpy as np
 import trimesh
 
-from scenes.instance import ObjectInstance, Part, centred, instance_rng
+from scenes.instance import HANDLE_PART, CategorySpec, ObjectInstance, Part, centred, instance_rng
 from scenes.shapes import capsule_chain, colour, cylinder_mesh, cylinder_y, revolve, shell_ring
+from scenes.textures import glaze_side, plain, revolved, rgb255
 
 SIZE_RANGE = {"diameter": (0.065, 0.09), "height": (0.08, 0.115)}
-HANDLE_PART = "handle"
 
 SIZE_BOUNDS = ((0.09, 0.08, 0.065), (0.14, 0.115, 0.09))
 """Bounds (m) of the canonical box extents (x, y, z): household sizes."""
@@ -72,3 +72,12 @@ def make_mug(seed: int) -> ObjectInstance:
         shininess=float(rng.uniform(0.4, 0.9)),
         params=dict(r=r, h=h, t=t, loop_r=loop_r, tube_r=tube_r, stretch=stretch),
     )
+
+
+def paint_mug(inst: ObjectInstance, rng) -> list[Part]:
+    body, handle = inst.parts
+    colour = rgb255(body.rgba)
+    return [revolved(body, glaze_side(colour, rng, bowl=False)), plain(handle, colour, rng)]
+
+
+SPEC = CategorySpec("mug", make_mug, paint_mug, symmetric_without_handle=True)

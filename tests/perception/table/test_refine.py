@@ -86,11 +86,10 @@ def test_a_lying_can_is_laid_flat_one_radius_above_the_table():
     assert out.refinement == "lying"
     assert rotation_error_deg(out.R, R, symmetric=True) < 0.5
     assert TABLE.height(out.t) == pytest.approx(0.035, abs=1e-6)
-    # A lying mug is laid flat too, unless the config leaves it out.
-    mug_config = replace(CONFIG, lay_mugs_flat=False)
-    mug = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), np.zeros((0, 3)), TABLE,
-                          mug_config)
-    assert mug.refinement == "" and mug.R is R_net
+    # A camera (which never lies on its side) tipped so is left as the network gave it.
+    camera = refine_estimate(PoseEstimate("camera", R_net, t, size, 1.0), np.zeros((0, 3)),
+                             TABLE, CONFIG)
+    assert camera.refinement == "" and camera.R is R_net
 
 
 def test_a_lying_mug_is_laid_flat_with_its_body_on_the_table():
@@ -138,9 +137,6 @@ def test_a_lying_mug_is_rolled_to_the_handle_its_points_show():
     assert out.refinement == "lying" and out.R[:, 0] @ w > 0.99
     body_axis = out.t + out.R @ np.array([(out.size[2] - out.size[0]) / 2, 0.0, 0.0])
     assert np.linalg.norm((body_axis - axis_point) - ((body_axis - axis_point) @ u) * u) < 0.003
-    unrolled = refine_estimate(PoseEstimate("mug", R_net, t, size, 1.0), points, TABLE,
-                               replace(CONFIG, lying_handle=False))
-    assert abs(unrolled.R[:, 0] @ w) < 0.2  # the network's roll kept
 
 
 def test_a_lying_mugs_unseen_handle_is_put_level_on_its_far_side():
@@ -159,9 +155,6 @@ def test_a_lying_mugs_unseen_handle_is_put_level_on_its_far_side():
     out = refine_estimate(PoseEstimate("mug", R_up, t, size, 1.0), body, TABLE, CONFIG)
     far = axis_point - (axis_point @ w) * w - (axis_point @ UP) * UP
     assert out.refinement == "lying" and out.R[:, 0] @ (far / np.linalg.norm(far)) > 0.99
-    kept = refine_estimate(PoseEstimate("mug", R_up, t, size, 1.0), body, TABLE,
-                           replace(CONFIG, lying_handle=False))
-    assert kept.R[:, 0] @ UP > 0.99
 
 
 def test_a_bottle_leaning_on_another_keeps_its_tilt():
@@ -271,7 +264,6 @@ def test_a_mug_on_its_side_taken_as_upright_is_laid_flat_along_its_top():
     assert flat.refinement == "lying" and abs(flat.R[:, 1] @ UP) < 1e-9
     assert flat.R[:, 1] @ (-toward * u) > 0.99
     assert flat.size[2] == pytest.approx(2 * radius, abs=0.003)
-    assert refine_estimate(net, points, TABLE, replace(CONFIG, mug_strip_axis=False)) is net
     # Leaning on another, the same strip rises higher than a lying body would: left alone.
     assert refine_estimate(net, points + 0.05 * UP, TABLE, CONFIG) is net
     # As high as halfway up from the network's diameter to its height (a mug standing, its
