@@ -10,7 +10,7 @@ PANDA := .assets/menagerie/franka_emika_panda/.verified
 TCMALLOC := $(firstword $(wildcard /usr/lib/*/libtcmalloc_minimal.so.4))
 export MUJOCO_GL ?= egl
 
-.PHONY: setup system-deps demo render test bench lint clean
+.PHONY: setup system-deps demo render test test-fast bench lint clean
 
 setup: system-deps $(INSTALLED) $(PANDA)
 
@@ -32,13 +32,23 @@ demo: setup
 test: setup
 	$(PY) -m pytest -q
 
+# The suite less the slow physics tests: a quick inner loop while editing.
+test-fast: setup
+	$(PY) -m pytest -q -m "not slow"
+
+# Every benchmark, each rewriting its benchmarks/results/ file whole (about 1.5 h on 2
+# cores; run it with nothing beside it: several tables are timings).
 bench: setup
-	$(PY) -m benchmarks.sim
-	$(PY) -m benchmarks.perception_speed
-	$(PY) -m benchmarks.detector
-	$(PY) -m benchmarks.table_refine_speed
-	$(PY) -m benchmarks.grasp
-	$(PY) -m benchmarks.viewer
+	$(PY) -m benchmarks.sim --record
+	$(PY) -m benchmarks.perception_speed --record
+	$(PY) -m benchmarks.table_refine_speed --record
+	$(PY) -m benchmarks.viewer --record
+	$(PY) -m benchmarks.parallel --record
+	$(PY) -m benchmarks.detector --record
+	$(PY) -m benchmarks.pose --workers 2 --record
+	$(PY) -m benchmarks.grasp --estimators inkl-pose,oracle --seeds 20 --clutter-scenes 20 --workers 2 --record
+	$(PY) -m benchmarks.clutter --estimators inkl-pose,oracle --first-seeds 0,100 --workers 2 --record
+	$(PY) -m benchmarks.grasp_ceiling --first-seeds 0,100 --workers 2 --record
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -1,6 +1,7 @@
 """Clutter as the field measures it: clearing rounds per layout and object count.
 
     python -m benchmarks.clutter                                   # packed 5, pile 5, pile 10
+    python -m benchmarks.clutter --first-seeds 0,100 --record      # what make bench records
     python -m benchmarks.clutter --rows pile:10 --rounds 20 --estimators inkl-pose,oracle
     python -m benchmarks.clutter --rows pile:10 --estimators inkl-pose --out pile10.json
 
@@ -34,11 +35,13 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks.flags import (  # noqa: E402
+    add_record_flag,
     add_world_and_parallel_flags,
     episode_detector,
     parse_rows,
     world_and_parallelism,
 )
+from benchmarks.record import Record  # noqa: E402
 from scenes.files import atomic_write_text  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
 from sim.parallel import run_tasks  # noqa: E402
@@ -92,6 +95,14 @@ def round_standard_errors(removed: np.ndarray, attempts: np.ndarray, objects: np
     return 100 * float(gsr_se), 100 * float(dr_se)
 
 
+def row_rates(rounds: list) -> tuple[float, float]:
+    """(GSR, DR) in % of a row's rounds: successes over all attempts, and the mean of the
+    rounds' declutter rates."""
+    removed = sum(r.removed for r in rounds)
+    attempts = sum(len(r.attempts) for r in rounds)
+    return 100 * removed / max(attempts, 1), 100 * float(np.mean([r.dr for r in rounds]))
+
+
 def row_table(results: dict, unbuilt: dict) -> str:
     """The Markdown table of `rounds_per_row`'s results: GSR, DR, attempts per round, rounds
     and why they stopped, with the seeds that could not be built."""
@@ -107,8 +118,7 @@ def row_table(results: dict, unbuilt: dict) -> str:
             continue
         removed = np.array([r.removed for r in rounds])
         attempts = np.array([len(r.attempts) for r in rounds])
-        gsr = 100 * removed.sum() / max(attempts.sum(), 1)
-        dr = 100 * np.mean([r.dr for r in rounds])
+        gsr, dr = row_rates(rounds)
         gsr_se, dr_se = round_standard_errors(removed, attempts,
                                               np.array([r.objects for r in rounds]))
         stops = ", ".join(f"{k} {v}" for k, v in Counter(r.stopped for r in rounds).items())
@@ -131,10 +141,10 @@ def left_summary(rounds: list) -> str:
             + ", ".join(f"{c} {n}" for c, n in by_category.most_common()))
 
 
-def rounds_json(results: dict, unbuilt: dict) -> list[dict]:
+def rounds_json(results: dict, unbuilt: dict, first_seed: int = 0) -> list[dict]:
     """Every row's rounds as JSON: one entry per (layout, objects, estimator) with the
     seeds not built and, per round, its seed, summary and attempts (`PickResult.to_json`)."""
-    return [{"layout": layout, "objects": n, "estimator": name,
+    return [{"layout": layout, "objects": n, "estimator": name, "first_seed": first_seed,
              "unbuilt_seeds": unbuilt.get((layout, n), []),
              "rounds": [{"seed": seed, **r.summary(), "attempts": [a.to_json() for a in r.attempts]}
                         for seed, r in seed_rounds]}
@@ -195,16 +205,22 @@ def main() -> None:
                         help="layout:objects, comma-separated")
     parser.add_argument("--rounds", type=int, default=20,
                         help="built scenes (rounds) per row")
-    parser.add_argument("--first-seed", type=int, default=0,
-                        help="the first scene seed of every row (others measure held-out scenes)")
+    parser.add_argument("--first-seeds", default="0",
+                        help="the first scene seed of every row, one set of rounds per value,"
+                             " comma-separated (100: held-out scenes no setting was chosen on)")
     parser.add_argument("--estimators", default="inkl-pose,inkl-pose-network,oracle,geometric")
     parser.add_argument("--out", type=Path, default=None,
                         help="also write every round's attempts, with their reasons, as JSON")
     add_world_and_parallel_flags(parser)
+    add_record_flag(parser)
     args = parser.parse_args()
     if args.out is not None and not args.out.parent.is_dir():
         parser.error(f"--out {args.out}: folder {args.out.parent} does not exist; create it"
                      " or write elsewhere")
+    try:
+        first_seeds = [int(v) for v in args.first_seeds.split(",")]
+    except ValueError:
+        parser.error(f"--first-seeds {args.first_seeds!r}: give integers, e.g. 0,100")
     flags, parallelism, world = world_and_parallelism(args, "benchmarks.clutter")
     rows = parse_rows(args.rows, "benchmarks.clutter")
     names = args.estimators.split(",")
@@ -215,14 +231,32 @@ def main() -> None:
                         parallelism, desc="clutter", unit="round")
         return run.results, run.retries
 
-    start = time.perf_counter()
-    results, unbuilt, retries = rounds_per_row(rows, names, args.first_seed, args.rounds,
-                                               run_wave)
+    every = []
+    with Record("clutter", args.record) as record:
+        print(f"# Clutter benchmark: clearing rounds (test-split instances; {world};"
+              f" {args.rounds} built scenes per row)")
+        for first in first_seeds:
+            start = time.perf_counter()
+            results, unbuilt, retries = rounds_per_row(rows, names, first, args.rounds,
+                                                       run_wave)
+            print(f"\n## Seeds from {first} ({time.perf_counter() - start:.0f} s,"
+                  f" {retries} retried)\n")
+            report(results, unbuilt)
+            for (layout, n, name), seed_rounds in results.items():
+                if seed_rounds:
+                    gsr, dr = row_rates([r for _, r in seed_rounds])
+                    record.figure(f"{layout}{n}.{name}.seeds{first}.gsr", gsr)
+                    record.figure(f"{layout}{n}.{name}.seeds{first}.dr", dr)
+            every += rounds_json(results, unbuilt, first)
+    if args.out is not None:
+        atomic_write_text(args.out, json.dumps(every, indent=1))
+        print(f"\nEvery attempt: {args.out}")
+
+
+def report(results: dict, unbuilt: dict) -> None:
+    """Prints a set of rounds' table, failed attempts and what was left on the table."""
     reasons = {key: Counter(a.reason for _, r in rounds for a in r.attempts if not a.success)
                for key, rounds in results.items()}
-    print(f"# Clutter benchmark: clearing rounds (test-split instances; {world};"
-          f" {args.rounds} built scenes per row from seed {args.first_seed};"
-          f" {time.perf_counter() - start:.0f} s, {retries} retried)\n")
     print(row_table(results, unbuilt))
     print("\nFailed attempts by reason:")
     for key, counter in reasons.items():
@@ -230,9 +264,6 @@ def main() -> None:
     print("\nLeft on the table when the rounds stopped:")
     for key, seed_rounds in results.items():
         print(f"- {key[0]} {key[1]}, {key[2]}: {left_summary([r for _, r in seed_rounds])}")
-    if args.out is not None:
-        atomic_write_text(args.out, json.dumps(rounds_json(results, unbuilt), indent=1))
-        print(f"\nEvery attempt: {args.out}")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,8 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from benchmarks.flags import parse_rows  # noqa: E402
+from benchmarks.flags import add_record_flag, parse_rows  # noqa: E402
+from benchmarks.record import Record  # noqa: E402
 
 MIN_OBJECT_PX = 32
 """Objects smaller than this (pixels) are ignored: the episode's own visibility cut."""
@@ -88,6 +89,7 @@ def main() -> None:
                              " checkpoint's)")
     parser.add_argument("--split", choices=("val", "test"), default="test",
                         help="frames to measure on (val: for choosing settings)")
+    add_record_flag(parser)
     args = parser.parse_args()
     if args.frames < 1:
         raise SystemExit(f"benchmarks.detector: error: --frames must be at least 1, got"
@@ -107,11 +109,19 @@ def main() -> None:
             raise SystemExit("benchmarks.detector: error: --vote-weight needs a crop classifier"
                              " in the checkpoint folder (and no --no-classifier)")
         detector.classifier = (detector.classifier[0], args.vote_weight)
+    with Record("detector", args.record) as record:
+        run(args, detector, record)
+
+
+def run(args, detector, record) -> None:
+    """Measures every row and prints the tables (figures: each row's AP50 and category %)."""
     rows, stats = {}, []
     for layout, n in parse_rows(args.rows, "benchmarks.detector"):
         summary, times = measure(layout, n, args.frames, detector, split=args.split)
         name = f"{layout} (1-{n} objects)"
         rows[name] = summary
+        record.figure(f"{layout}.ap50", summary["ap50"])
+        record.figure(f"{layout}.category", summary["category_accuracy"])
         stats.append(f"- {name}: {summary['frames']} frames, {summary['objects']} objects,"
                      f" {summary['detections']} detections; category correct on"
                      f" {summary['category_accuracy']:.1f} % of {summary['matched']} matched;"

@@ -8,6 +8,11 @@ from sim.commands.scene import WorldFlags
 from sim.parallel import ParallelError, Parallelism
 
 
+def add_record_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--record", action="store_true",
+                        help="also write the output whole to benchmarks/results/ (make bench)")
+
+
 def add_parallel_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None,
                         help="local Ray worker processes (default: this process)")

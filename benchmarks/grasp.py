@@ -24,10 +24,12 @@ from collections import defaultdict  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks.flags import (  # noqa: E402
+    add_record_flag,
     add_world_and_parallel_flags,
     episode_detector,
     world_and_parallelism,
 )
+from benchmarks.record import Record  # noqa: E402
 from scenes.instance import CATEGORIES  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
 from sim.parallel import run_tasks  # noqa: E402
@@ -72,6 +74,7 @@ def main() -> None:
     parser.add_argument("--clutter-scenes", type=int, default=10)
     parser.add_argument("--categories", default=",".join(CATEGORIES))
     add_world_and_parallel_flags(parser)
+    add_record_flag(parser)
     args = parser.parse_args()
     cats = args.categories.split(",")
     flags, parallelism, world = world_and_parallelism(args, "benchmarks.grasp")
@@ -84,11 +87,17 @@ def main() -> None:
     args_list = [(seed, 1, (cat,), name, flags, args.masks) if kind == "single"
                  else (seed, 4 + (seed - 1000) % 2, None, name, flags, args.masks)
                  for kind, name, cat, seed in tasks]
-    start = time.perf_counter()
-    run = run_tasks(run_scene, args_list, parallelism, desc="grasp", unit="scene")
-    outcome = dict(zip(tasks, run.results, strict=True))
-    print(f"# Grasp benchmark (test-split instances; success per DESIGN.md; {world};"
-          f" {time.perf_counter() - start:.0f} s, {run.retries} retried)\n")
+    with Record("grasp", args.record) as record:
+        start = time.perf_counter()
+        run = run_tasks(run_scene, args_list, parallelism, desc="grasp", unit="scene")
+        outcome = dict(zip(tasks, run.results, strict=True))
+        report(args, names, cats, seeds, outcome, world, time.perf_counter() - start,
+               run.retries, record)
+
+
+def report(args, names, cats, seeds, outcome, world, wall_s, retries, record) -> None:
+    print(f"# Grasp benchmark (test-split instances; success per docs/design.md; {world};"
+          f" {wall_s:.0f} s, {retries} retried)\n")
     for name in names:
         per_cat, reasons, walls = defaultdict(list), defaultdict(int), []
         sim_s = wall_s = 0.0
@@ -104,6 +113,7 @@ def main() -> None:
         total = [x for v in per_cat.values() for x in v]
         if total:
             print_singles(name, cats, per_cat, total, reasons, walls, sim_s, wall_s)
+            record.figure(f"{name}.single", 100 * float(np.mean(total)))
         if args.clutter_scenes:
             picked, objects, c_walls = 0, 0, []
             c_reasons = defaultdict(int)
@@ -119,6 +129,7 @@ def main() -> None:
                   f" picked ({100 * picked / max(objects, 1):.1f}%); failures"
                   f" {dict(c_reasons) or 'none'}; median wall per pick"
                   f" {np.median(c_walls):.2f} s\n")
+            record.figure(f"{name}.clutter", 100 * picked / max(objects, 1))
 
 
 if __name__ == "__main__":

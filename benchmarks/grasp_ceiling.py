@@ -37,7 +37,13 @@ import argparse  # noqa: E402
 from collections import Counter  # noqa: E402
 
 from benchmarks.clutter import rounds_per_row  # noqa: E402
-from benchmarks.flags import add_parallel_flags, parallelism_of, parse_rows  # noqa: E402
+from benchmarks.flags import (  # noqa: E402
+    add_parallel_flags,
+    add_record_flag,
+    parallelism_of,
+    parse_rows,
+)
+from benchmarks.record import Record  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
 from sim.parallel import run_tasks  # noqa: E402
 
@@ -147,9 +153,11 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=20,
                         help="built scenes per row (a seed that cannot be built is replaced"
                              " by the next, as in benchmarks.clutter)")
-    parser.add_argument("--first-seed", type=int, default=0,
-                        help="the first scene seed of every row (others measure held-out scenes)")
+    parser.add_argument("--first-seeds", default="0",
+                        help="the first scene seed of every row, one set of scenes per value,"
+                             " comma-separated (100: held-out scenes)")
     add_parallel_flags(parser)
+    add_record_flag(parser)
     args = parser.parse_args()
     parallelism = parallelism_of(args, "benchmarks.grasp_ceiling")
     rows = parse_rows(args.rows, "benchmarks.grasp_ceiling")
@@ -159,15 +167,21 @@ def main() -> None:
                         parallelism, desc="ceiling", unit="scene")
         return run.results, run.retries
 
-    # The clutter benchmark's scenes: the first R seeds of each row that can be built.
-    by_seed, unbuilt, _ = rounds_per_row(rows, ["ceiling"], args.first_seed, args.rounds,
-                                         run_wave)
-    results = {(layout, n): [scene for _, scene in seed_scenes]
-               for (layout, n, _), seed_scenes in by_seed.items()}
-    print(f"# Grasp ceiling: objects the planner's grasps can take (ground-truth poses,"
-          f" renderer points; textured, sensor noise; {args.rounds} built scenes per row from"
-          f" seed {args.first_seed})\n")
-    print(ceiling_table(results, unbuilt))
+    try:
+        first_seeds = [int(v) for v in args.first_seeds.split(",")]
+    except ValueError:
+        parser.error(f"--first-seeds {args.first_seeds!r}: give integers, e.g. 0,100")
+    with Record("grasp_ceiling", args.record):
+        print(f"# Grasp ceiling: objects the planner's grasps can take (ground-truth poses,"
+              f" renderer points; textured, sensor noise; {args.rounds} built scenes per row)")
+        for first in first_seeds:
+            # The clutter benchmark's scenes: the first R seeds of each row that can be built.
+            by_seed, unbuilt, _ = rounds_per_row(rows, ["ceiling"], first, args.rounds,
+                                                 run_wave)
+            results = {(layout, n): [scene for _, scene in seed_scenes]
+                       for (layout, n, _), seed_scenes in by_seed.items()}
+            print(f"\n## Seeds from {first}\n")
+            print(ceiling_table(results, unbuilt))
 
 
 if __name__ == "__main__":

@@ -20,6 +20,8 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from benchmarks.flags import add_record_flag  # noqa: E402
+from benchmarks.record import Record  # noqa: E402
 from sim.parallel import Parallelism, run_tasks  # noqa: E402
 
 
@@ -48,7 +50,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=128)
     parser.add_argument("--scenes", type=int, default=36, help="single-object grasp scenes")
+    add_record_flag(parser)
     args = parser.parse_args()
+    record = Record("parallel", args.record)
     import ray
 
     start = time.perf_counter()
@@ -73,17 +77,19 @@ def main() -> None:
     same["grasp"] = len({repr(o) for o in outcomes.values()}) == 1
     rows.append(("grasp benchmark (oracle)", f"{args.scenes} scenes", grasp,
                  {k: args.scenes * 60 / v for k, v in grasp.items()}, "scenes/min"))
-    print(f"# Ray on this machine ({os.cpu_count()} cores); a bare ray.init + shutdown takes"
-          f" {startup:.1f} s\n")
-    print("| job | size | serial | 1 worker | 2 workers | 2 workers / 1 worker |"
-          " outputs identical |")
-    print("|---|---|---|---|---|---|---|")
-    for job, size, seconds, rate, unit in rows:
-        key = "gen-data" if job == "gen-data" else "grasp"
-        cells = " | ".join(f"{seconds[k]:.1f} s ({rate[k]:.1f} {unit})"
-                           for k in ("serial", "1 worker", "2 workers"))
-        print(f"| {job} | {size} | {cells} | {seconds['1 worker'] / seconds['2 workers']:.2f}x |"
-              f" {'yes' if same[key] else 'NO'} |")
+    with record:
+        print(f"# Ray on this machine ({os.cpu_count()} cores); a bare ray.init + shutdown takes"
+              f" {startup:.1f} s\n")
+        print("| job | size | serial | 1 worker | 2 workers | 2 workers / 1 worker |"
+              " outputs identical |")
+        print("|---|---|---|---|---|---|---|")
+        for job, size, seconds, rate, unit in rows:
+            key = "gen-data" if job == "gen-data" else "grasp"
+            cells = " | ".join(f"{seconds[k]:.1f} s ({rate[k]:.1f} {unit})"
+                               for k in ("serial", "1 worker", "2 workers"))
+            speedup = seconds["1 worker"] / seconds["2 workers"]
+            print(f"| {job} | {size} | {cells} | {speedup:.2f}x |"
+                  f" {'yes' if same[key] else 'NO'} |")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,9 @@ import subprocess
 import sys
 import time
 
+from benchmarks.flags import add_record_flag
+from benchmarks.record import Record
+
 BATCHES = (1, 32)
 TRAIN_BATCH = 32
 
@@ -113,7 +116,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", default="cpu,paper")
     parser.add_argument("--precisions", default="fp32,bf16")
+    add_record_flag(parser)
     args = parser.parse_args()
+    record = Record("perception_speed", args.record)
     env = dict(os.environ)
     libs = glob.glob("/usr/lib/*/libtcmalloc_minimal.so.4")
     if libs:
@@ -133,19 +138,24 @@ def main() -> None:
                 row.update({k: v for k, v in result.items() if k != "peak_rss_gb"})
                 row[f"peak_rss_gb_{mode}"] = result["peak_rss_gb"]
     scan = child("scan", "-")
-    print(f"# INKL-Pose speed: {os.cpu_count()} cores, 2 torch threads,"
-          f" tcmalloc {'on' if libs else 'off'}\n")
-    print("| preset | precision | parameters | ms/object b1 | ms/object b32 | objects/s b32 |"
-          " train samples/h (b32) | peak RSS infer / train |")
-    print("|---|---|---|---|---|---|---|---|")
-    for (preset, precision), r in rows.items():
-        print(f"| {preset} | {precision} | {r['params'] / 1e6:.2f} M |"
-              f" {r['ms_per_object_b1']:.1f} | {r['ms_per_object_b32']:.1f} |"
-              f" {1000 / r['ms_per_object_b32']:.0f} | {r['train_samples_per_h']:,.0f} |"
-              f" {r['peak_rss_gb_infer']:.1f} / {r['peak_rss_gb_train']:.1f} GB |")
-    print("\nSelective scan, forward + backward, batch 32, L 64, inner width 256, state 16:")
-    for name, ms in scan.items():
-        print(f"- {name}: {ms:.1f} ms")
+    with record:
+        print(f"# INKL-Pose speed: {os.cpu_count()} cores, 2 torch threads,"
+              f" tcmalloc {'on' if libs else 'off'}\n")
+        print("| preset | precision | parameters | ms/object b1 | ms/object b32 | objects/s b32 |"
+              " train samples/h (b32) | peak RSS infer / train |")
+        print("|---|---|---|---|---|---|---|---|")
+        for (preset, precision), r in rows.items():
+            print(f"| {preset} | {precision} | {r['params'] / 1e6:.2f} M |"
+                  f" {r['ms_per_object_b1']:.1f} | {r['ms_per_object_b32']:.1f} |"
+                  f" {1000 / r['ms_per_object_b32']:.0f} | {r['train_samples_per_h']:,.0f} |"
+                  f" {r['peak_rss_gb_infer']:.1f} / {r['peak_rss_gb_train']:.1f} GB |")
+            record.figure(f"{preset}.{precision}.objects_per_s", 1000 / r["ms_per_object_b32"],
+                          digits=0)
+            record.figure(f"{preset}.{precision}.train_samples_per_h",
+                          f"{r['train_samples_per_h']:,.0f}")
+        print("\nSelective scan, forward + backward, batch 32, L 64, inner width 256, state 16:")
+        for name, ms in scan.items():
+            print(f"- {name}: {ms:.1f} ms")
 
 
 if __name__ == "__main__":

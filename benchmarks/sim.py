@@ -14,12 +14,15 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import argparse  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks.flags import add_record_flag  # noqa: E402
+from benchmarks.record import Record  # noqa: E402
 from scenes.layout import sample_layout  # noqa: E402
 from scenes.registry import make_instance  # noqa: E402
 from sim.render import FrameRenderer  # noqa: E402
@@ -38,6 +41,10 @@ def rate(fn, seconds: float = 3.0, min_calls: int = 5) -> float:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_record_flag(parser)
+    args = parser.parse_args()
+    record = Record("sim", args.record)
     rows = []
     placements = sample_layout(0, 6)
     start = time.perf_counter()
@@ -85,7 +92,8 @@ def main() -> None:
              ("full Frame (RGB + depth + masks + ids), FrameRenderer",
               f"{rate(renderer.render):.1f} frames/s"),
              ("full Frame + sensor models (what a user perceives)",
-              f"{rate(lambda: sensor.apply(renderer.render(), rng)):.1f} frames/s")]
+              f"{(sensor_fps := rate(lambda: sensor.apply(renderer.render(), rng))):.1f}"
+              " frames/s")]
     stock.close()
     renderer.close()
     flat = World.build(placements, WorldConfig(textures=False))
@@ -98,15 +106,17 @@ def main() -> None:
     start = time.perf_counter()
     for _ in range(n):
         mujoco.mj_step(model, data)
+    record.figure("frame_with_sensor_fps", sensor_fps)
     rows.append(("physics, Panda + 6 objects", f"{n / (time.perf_counter() - start):,.0f} steps/s"
                  f" ({n * model.opt.timestep / (time.perf_counter() - start):.0f}x real time)"))
 
-    print(f"# Simulation benchmark: {platform.processor() or platform.machine()},"
-          f" {os.cpu_count()} cores, MUJOCO_GL={os.environ['MUJOCO_GL']},"
-          f" mujoco {mujoco.__version__}\n")
-    print("| measure | value |\n|---|---|")
-    for name, value in rows:
-        print(f"| {name} | {value} |")
+    with record:
+        print(f"# Simulation benchmark: {platform.processor() or platform.machine()},"
+              f" {os.cpu_count()} cores, MUJOCO_GL={os.environ['MUJOCO_GL']},"
+              f" mujoco {mujoco.__version__}\n")
+        print("| measure | value |\n|---|---|")
+        for name, value in rows:
+            print(f"| {name} | {value} |")
 
 
 if __name__ == "__main__":

@@ -18,12 +18,17 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from benchmarks.flags import add_record_flag  # noqa: E402
+from benchmarks.record import Record  # noqa: E402
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=40)
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    add_record_flag(parser)
     args = parser.parse_args()
+    record = Record("table_refine_speed", args.record)
     import torch
 
     from perception.estimation.estimator import PoseEstimator
@@ -44,13 +49,15 @@ def main() -> None:
         network_s.append(middle - start)
         refine_s.append(time.perf_counter() - middle)
         objects += len(detections)
-    print(f"# Table refinement cost: {len(network_s)} test frames, {objects} objects,"
-          f" {args.threads} torch thread(s)\n")
-    print("| stage | median ms/frame | mean ms/frame |")
-    print("|---|---|---|")
-    for name, seconds in (("network (estimate_network)", network_s),
-                          ("table refinement (refine)", refine_s)):
-        print(f"| {name} | {1000 * np.median(seconds):.1f} | {1000 * np.mean(seconds):.1f} |")
+    with record:
+        print(f"# Table refinement cost: {len(network_s)} test frames, {objects} objects,"
+              f" {args.threads} torch thread(s)\n")
+        print("| stage | median ms/frame | mean ms/frame |")
+        print("|---|---|---|")
+        for name, seconds in (("network (estimate_network)", network_s),
+                              ("table refinement (refine)", refine_s)):
+            print(f"| {name} | {1000 * np.median(seconds):.1f} |"
+                  f" {1000 * np.mean(seconds):.1f} |")
 
 
 if __name__ == "__main__":

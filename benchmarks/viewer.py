@@ -13,6 +13,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import argparse  # noqa: E402
 import asyncio  # noqa: E402
 import threading  # noqa: E402
 import time  # noqa: E402
@@ -20,6 +21,8 @@ import time  # noqa: E402
 import mujoco  # noqa: E402
 import viser  # noqa: E402
 
+from benchmarks.flags import add_record_flag  # noqa: E402
+from benchmarks.record import Record  # noqa: E402
 from scenes.layout import sample_layout  # noqa: E402
 from sim.viewer import SceneView  # noqa: E402
 from sim.world import World  # noqa: E402
@@ -58,6 +61,10 @@ def measure(world, view, seconds: float = 5.0, update_every: int = 20) -> tuple[
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_record_flag(parser)
+    args = parser.parse_args()
+    record = Record("viewer", args.record)
     world = World.build(sample_layout(0, 5))
     base_steps, _ = measure(world, None)
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
@@ -71,14 +78,15 @@ def main() -> None:
     stop.set()
     server.stop()
     dt = world.model.opt.timestep
-    print("# Viewer benchmark (default scene; a viewer update every 20 physics steps ="
-          " 25 Hz of simulated time)\n")
-    print("| setting | physics steps/s | real-time factor | viewer updates/s (wall) |"
-          " updates per simulated s |")
-    print("|---|---|---|---|---|")
-    for name, steps, ups in rows:
-        print(f"| {name} | {steps:,.0f} | {steps * dt:.1f}x | {ups:.0f} |"
-              f" {ups / (steps * dt) if ups else 0:.0f} |")
+    with record:
+        print("# Viewer benchmark (default scene; a viewer update every 20 physics steps ="
+              " 25 Hz of simulated time)\n")
+        print("| setting | physics steps/s | real-time factor | viewer updates/s (wall) |"
+              " updates per simulated s |")
+        print("|---|---|---|---|---|")
+        for name, steps, ups in rows:
+            print(f"| {name} | {steps:,.0f} | {steps * dt:.1f}x | {ups:.0f} |"
+                  f" {ups / (steps * dt) if ups else 0:.0f} |")
 
 
 if __name__ == "__main__":

@@ -55,7 +55,7 @@ UNCLAIMED_ID = -1
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    """Timing of the pick phases (GRASP-NOTES.md)."""
+    """Timing of the pick phases (docs/grasp-physics.md)."""
 
     transit_s: float = 1.5
     """Home -> above the pre-grasp."""

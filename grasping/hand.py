@@ -2,7 +2,7 @@
 
 The planner's collision checks (`planner._clear`) and its width measure
 (`observed_width`) stand on these boxes: a palm and two fingers, placed in
-the TCP frame of DESIGN.md (+z approach, +y closing) at the fingers' opening.
+the TCP frame of docs/design.md (+z approach, +y closing) at the fingers' opening.
 Hand-written rather than MuJoCo collision queries: the checks run against
 observed point clouds (hundreds per neighbour, thousands of candidate poses
 per pick), where a box-in-points test is one vectorised numpy expression.

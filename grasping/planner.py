@@ -109,10 +109,8 @@ class PlannerConfig:
     finger_neighbour_margin_m: float = -0.004
     """Inflation of other objects against the open fingers (m). Negative: a neighbour's point
     blocks a finger only that deep inside the finger's box, so a finger may come down pressing
-    a neighbour aside (objects in a pile touch) but not onto its top. In 18 ten-object piles
-    (the oracle's rounds, analysis runs before picks were scored from the attempt's rest
-    height), -4 mm rather than +5 mm moved GSR / DR 80.4 / 50.0 -> 84.3 / 62.8; the learned
-    estimator's read 75.4 / 49.4 both ways."""
+    a neighbour aside (objects in a pile touch) but not onto its top
+    (docs/decisions/seen-top-grasps.md)."""
     max_approach_up: float = 0.3
     """Largest upward component of the approach direction."""
     path_tolerance_m: float = 0.01
@@ -129,7 +127,7 @@ class PlannerConfig:
 
 @dataclass
 class Grasp:
-    """A world grasp (DESIGN.md): TCP pose, opening, pre-grasp offset, score, source."""
+    """A world grasp (docs/design.md): TCP pose, opening, pre-grasp offset, score, source."""
 
     T_world_tcp: np.ndarray
     width: float
@@ -345,8 +343,7 @@ def _leaned(grasp: Grasp, deg: float, target: ObjectBelief, others: list[ObjectB
 
 def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:
     """Whether a grasp stands on something checked: a confident pose (`pose_confident`), or
-    the seen points themselves. (In piles, grasps placed by an unconfirmed pose held 2 of 16
-    times.)"""
+    the seen points themselves (docs/decisions/clearing-round-retries.md)."""
     return pose_confident(target) or grasp.source == SEEN_TOP
 
 

@@ -1,6 +1,6 @@
 """What an episode records: each attempt (`PickResult`), a clearing round
 (`ClearingRound`, with its GSR and DR) and `inkl-grasp pick`'s report.json
-(`EpisodeReport`, DESIGN.md)."""
+(`EpisodeReport`, docs/design.md)."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def summary(results: list[PickResult]) -> dict:
 
 @dataclass
 class EpisodeReport:
-    """report.json of `inkl-grasp pick` (DESIGN.md), for either way through a scene."""
+    """report.json of `inkl-grasp pick` (docs/design.md), for either way through a scene."""
 
     seed: int
     estimator: str

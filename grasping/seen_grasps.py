@@ -43,10 +43,8 @@ tried after the ridge's (`OFF_RIDGE_PENALTY`)."""
 OFF_RIDGE_PENALTY = 0.3
 """Prior lost by a grasp centred on the top layer rather than the ridge: on a round top (a
 mug or a can on its side) the layer's middle lies toward the camera, whose side of the
-object it sees more of, and the far finger lands on the hidden far flank. In 20 five-object
-piles, the learned estimator's seen-top grasps centred on the layer held 28 of 34 times
-(all 4 lying mugs missed), centred on the ridge 32 of 33, on the ridge with the layer as a
-fallback 42 of 45 (and the rounds' DR read 80 % against the ridge alone's 72 %)."""
+object it sees more of, and the far finger lands on the hidden far flank
+(docs/decisions/seen-top-grasps.md)."""
 DEPTH_M = 0.02
 """How far below the seen top the TCP goes."""
 SHALLOW_DEPTH_M = 0.01
@@ -55,25 +53,18 @@ back, its lens up): at `DEPTH_M` the fingers' sweep takes in the body under it, 
 opening."""
 SHALLOW_PENALTY = 1.0
 """Prior lost by a grasp at `SHALLOW_DEPTH_M`: it ranks below every grasp at the full depth, a
-fallback. Single cameras dropped as a pile (seeds 0-39, ground-truth poses, the pose not
-trusted): shallow grasps held 4 of the 4 that had no grasp at full depth; mugs, 3 of 7 (3
-dropped, 1 missed), hence only where a category says so
+fallback, tried only where a category says so
 (`grasping.categories.CategoryGrasps.shallow_seen_top`)."""
 MIN_POINTS = 30
 """Fewer observed points than this give no grasp."""
 ALONG_VIEW_PENALTY = 0.3
 """Prior lost by a grasp closing along the camera's line of sight (x |cos| of the angle):
-the object's far side is hidden there, so the seen width is too small. In pile rounds,
-seen-top grasps closing within 32 deg of the view held 25 of 45 times, those within 30 deg
-of across it 49 of 68 (the true width exceeded the seen one by over 5 mm in 11 of 23 and
-5 of 30 of those measured)."""
+the object's far side is hidden there, so the seen width is too small."""
 SURFACE_LINK_M = 0.006
 """Observed points closer than this lie on one surface (`spill_free`)."""
 SPILL_RISE_M = 0.01
 """A patch cut off from the main surface that rises more than this above its top is a
-neighbour's (`spill_free`). In the first frames of 20 packed 5-object scenes, the seen
-top of 6 of 96 detector masks lay over 1 cm from that of the object's own points, of none
-with the patches so dropped (in 20 piles, 4 and 3 of 83)."""
+neighbour's (`spill_free`)."""
 
 
 def spill_free(points: np.ndarray, link_m: float = SURFACE_LINK_M,

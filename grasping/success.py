@@ -1,4 +1,4 @@
-"""Physical grasp success (DESIGN.md) and the named failure reasons.
+"""Physical grasp success (docs/design.md) and the named failure reasons.
 
 A pick succeeds when the object's centre of mass is at least 0.10 m above its
 rest height, stays there through 2.0 s of simulated hold with the arm still,

@@ -4,9 +4,10 @@ and the process group of a ``torchrun`` launch.
 One code path for a laptop CPU, a GPU and many processes: `resolve_device`
 turns the flag into a `torch.device` (or a one-line error when CUDA is asked
 for and absent), `autocast` gives bfloat16 mixed precision on either device
-(this CPU has AMX and AVX-512 BF16: bf16 matmuls run 3-11x faster than fp32,
-../shared/MEASURED.md), and `ProcessGroup.from_env` joins the group torchrun
-starts (gloo on CPU, NCCL on CUDA) or stands alone when there is none.
+(worth it only on a CPU with AMX: there bf16 matmuls ran 3-11x faster than
+fp32, elsewhere slower; `lscpu` tells), and `ProcessGroup.from_env` joins the
+group torchrun starts (gloo on CPU, NCCL on CUDA) or stands alone when there is
+none.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Perception's inputs, checked: an RGB-D frame in memory, and a frame folder on disk.
 
-The one place that says what a frame must be (DESIGN.md, "Perception API"
+The one place that says what a frame must be (docs/design.md, "Perception API"
 and "Files"), used by `PoseEstimator.estimate`, the geometric baseline and
 every command that reads frame folders:
 

@@ -2,7 +2,7 @@
 
 In a module of their own so that the estimator, the table refinement, the
 geometric baseline and the grasping layer share them without importing each
-other (DESIGN.md, "Perception API").
+other (docs/design.md, "Perception API").
 """
 
 from __future__ import annotations

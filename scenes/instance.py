@@ -1,7 +1,7 @@
 """Category instances: watertight visual parts, primitive collision, mass, canonical frame.
 
 An `ObjectInstance` is a deterministic function of (category, instance seed).
-Everything is expressed in the object's canonical NOCS frame (DESIGN.md): origin
+Everything is expressed in the object's canonical NOCS frame (docs/design.md): origin
 at the centre of the tight axis-aligned box of the upright object, +y up.
 """
 

@@ -9,7 +9,7 @@
        "placement": {"x": 0.5, "y": 0.1, "yaw": 0.4}}
     ]}
 
-A user mesh maps into the canonical NOCS frame of DESIGN.md (+y up, mug handle
+A user mesh maps into the canonical NOCS frame of docs/design.md (+y up, mug handle
 toward +x, camera lens toward +z) by p_canonical = R (scale p_file) + t; the
 box centre of the result becomes the origin and its extents the size.
 Collision is the given convex pieces (same transform), or else a convex

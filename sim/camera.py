@@ -1,6 +1,6 @@
 """Pinhole intrinsics, camera poses, and the one OpenCV <-> MuJoCo camera conversion.
 
-OpenCV camera frame: x right, y down, z forward (DESIGN.md). A MuJoCo camera
+OpenCV camera frame: x right, y down, z forward (docs/design.md). A MuJoCo camera
 looks along its -z with +y up; the two differ by a half turn about x. Every
 other module works in the OpenCV frame.
 """

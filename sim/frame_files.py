@@ -1,4 +1,4 @@
-"""Writes the rendered-frame files of DESIGN.md: rgb.png, depth.npy, instances.png, scene.json.
+"""Writes the rendered-frame files of docs/design.md: rgb.png, depth.npy, instances.png, scene.json.
 
 - ``rgb.png``: 8-bit RGB.
 - ``depth.npy``: float32 (H, W) planar depth in metres, 0 = no return.

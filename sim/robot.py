@@ -3,14 +3,14 @@
 The Menagerie files are never edited; every change is made here, in code:
 
 - a ``tcp`` site between the fingertip pads (hand frame z = 0.1034 m), with the
-  TCP convention of DESIGN.md: +z approach (out of the palm), +y closing;
+  TCP convention of docs/design.md: +z approach (out of the palm), +y closing;
 - gravity compensation on the arm and hand bodies (without it the hand sags
   ~6.5 mm under the joint position servos);
 - a force-limited gripper: the stock tendon servo (kp 100) squeezes ~1-2 N, and
   a position servo's force scales with the object's width, so a bowl rim gets
   almost nothing. We command past closed and clip the tendon force so each
   finger pushes a constant `GripperConfig.force_per_finger_n`, like Franka's
-  ``grasp(force)`` (GRASP-NOTES.md: 30 N held every category);
+  ``grasp(force)`` (docs/grasp-physics.md: 30 N held every category);
 - finger collision geoms with condim 4, friction 1.2 and priority 1 (they win
   the friction mix against any object), plus an elliptic cone and impratio 10
   in the world options (see `sim.world`).

@@ -4,7 +4,7 @@
 meshes, updated from MjData) and draws what a caller asks for: camera
 frustums, images, point clouds, boxes as 12 line segments, keypoints, and
 gripper glyphs. It knows nothing about pose estimation or grasping: the
-episode runner decides what to show (DESIGN.md).
+episode runner decides what to show (docs/design.md).
 """
 
 from __future__ import annotations

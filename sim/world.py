@@ -2,7 +2,7 @@
 
 Built on MjSpec from a `scenes.layout` list of placements. Object bodies carry
 their canonical NOCS frame (origin at the box centre, +y up), so an object's
-body pose *is* T_world_obj of DESIGN.md.
+body pose *is* T_world_obj of docs/design.md.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ class WorldConfig:
     """Gap between an object and the table before settling (m)."""
     impratio: float = 10.0
     """Frictional-to-normal impedance ratio; with an elliptic cone it stops grasped objects
-    turning in the fingers (GRASP-NOTES.md)."""
+    turning in the fingers (docs/grasp-physics.md)."""
     shadows: bool = False
     """Cast shadows: ~5x slower RGB on this machine's software renderer."""
     robot: bool = True

@@ -1,4 +1,4 @@
-"""The layering of DESIGN.md, read from the source: no import circles, arrows one way.
+"""The layering of docs/design.md, read from the source: no import circles, arrows one way.
 
 Every import counts, including those inside functions and under
 ``TYPE_CHECKING``: a lazy import hides a circle from Python, not from a reader.
@@ -17,7 +17,7 @@ ALLOWED = {
     "perception": {"scenes", "sim", "perception"},
     "grasping": {"scenes", "sim", "perception", "grasping"},
 }
-"""Which packages a package's modules may import (DESIGN.md, "Layers")."""
+"""Which packages a package's modules may import (docs/design.md, "Layers")."""
 
 
 def module_name(path: Path) -> str:

@@ -70,43 +70,27 @@ class Train(ParallelFlags):
         print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")
 
     def _recipe(self, command: str) -> None:
-        from perception.training.recipe import (
-            ensure_folders,
-            load_recipe,
-            stage_init,
-            stage_weights,
-        )
+        from perception.training.recipe import load_recipe, run_stages, stage_weights
         from perception.training.train import train
 
-        recipe = load_recipe(self.recipe, "pose")
-        parallelism = self.parallelism()
         if int(os.environ.get("WORLD_SIZE", "1")) > 1:
             raise UserError("a recipe renders its data before training: run it once without"
                             " torchrun (or train by hand with --data under torchrun)")
-        for i, stage in enumerate(recipe.stages):
-            run = self.out / stage.name
-            if _finished(run, stage.train.max_steps):
-                print(f"stage {stage.name}: finished ({run / 'last'})")
-                continue
-            data = ensure_folders(stage.data, self.data_root, parallelism)
-            val = ensure_folders(stage.val, self.data_root, parallelism)
-            last = train(stage.train, data, run, val or None, loss_config=stage.loss,
-                         command=command, init=stage_init(recipe, i, self.out),
-                         weights=stage_weights(stage))
-            if not _finished(run, stage.train.max_steps):
-                print(f"stage {stage.name} stopped at {last}; run the command again to resume")
-                return
-            print(f"stage {stage.name}: {last}  (curves: {run / 'training.png'})")
+
+        def train_stage(stage, data, val, run, init):
+            return train(stage.train, data, run, val or None, loss_config=stage.loss,
+                         command=command, init=init, weights=stage_weights(stage))
+
+        run_stages(load_recipe(self.recipe, "pose"), self.out, self.data_root,
+                   self.parallelism(), train_stage, _finished)
 
 
-def _finished(run: Path, max_steps: int | None) -> bool:
-    """Whether the run in ``run`` reached ``max_steps`` (a run with no limit never does)."""
-    import json
+def _finished(stage, run: Path) -> bool:
+    """Whether a pose stage's run reached its ``max_steps`` (one with no limit never does)."""
+    from perception.training.recipe import stage_progress
 
-    config = run / "last" / "config.json"
-    if max_steps is None or not config.is_file():
-        return False
-    return json.loads(config.read_text())["info"].get("step", 0) >= max_steps
+    steps = stage.train.max_steps
+    return steps is not None and stage_progress(run, "config.json", "step") >= steps
 
 
 def preload_tcmalloc() -> None:

@@ -6,21 +6,32 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from scenes.errors import UserError
+from sim.commands.scene import ParallelFlags
+
+SHIPPED_RECIPE = Path(__file__).resolve().parents[1] / "recipes" / "category.toml"
+"""The recipe of the shipped crop classifier (`perception/checkpoints/detector/category.*`)."""
 
 
 @dataclass
-class TrainCategory:
+class TrainCategory(ParallelFlags):
     """Train the crop classifier that names each detection's category a second time
-    (`perception.detector.category_net`) on `gen-data --target detector` frames (resumes when RUN
-    holds a run). Copy RUN/last/category.* into a detector checkpoint folder to use it."""
+    (`perception.detector.category_net`): every stage of a recipe (default: the shipped
+    classifier's), or one run on --data by hand (resumes when RUN holds a run). Copy
+    RUN/last/category.* into a detector checkpoint folder to use it."""
 
-    data: tuple[Path, ...]
-    """Folders of training frames (gen-data --target detector); several train as one set."""
-    val: Path
-    """Folder of validation frames: the detector's detections there choose the weight of its
-    votes beside the classifier."""
     out: Path
-    """Run folder: last/ (category.safetensors, category.json), train_state.pt, val.csv."""
+    """Run folder (a recipe: one per stage): last/ (category.safetensors, category.json),
+    train_state.pt, val.csv."""
+    recipe: Path = SHIPPED_RECIPE
+    """Recipe file: stages, their frames (rendered from seeds where missing), settings and
+    starting weights. Unused with --data."""
+    data_root: Path = Path("data")
+    """Where a recipe's frame folders live (rendered there when missing)."""
+    data: tuple[Path, ...] = ()
+    """By hand: folders of training frames (gen-data --target detector), one set."""
+    val: Path | None = None
+    """By hand: folder of validation frames, whose detections choose the weight of the
+    detector's votes beside the classifier (required with --data)."""
     detector: Path | None = None
     """Detector checkpoint folder whose detections validate the classifier (None: the
     shipped one)."""
@@ -41,12 +52,16 @@ class TrainCategory:
     """Seeds the crops' framing alone (None: --seed)."""
     colour_jitter: bool = False
     """Recolour the crops at random at every step (channels shuffled, some grey, contrast
-    and brightness): the classifier shipped since session 33 trained so."""
+    and brightness)."""
     init: Path | None = None
     """Classifier checkpoint folder a new run starts from (fine-tuning, a schedule of its
     own): a run's last/ or a detector checkpoint folder that holds one."""
 
     def run(self) -> None:
+        if not self.data:
+            return self._recipe()
+        if self.val is None:
+            raise UserError("--data needs --val (the frames that choose the votes' weight)")
         from perception.detector.category_train import CategoryTrainConfig, train_category
         from perception.detector.data import load_detector_shard
         from perception.detector.instances import SHIPPED_DETECTOR, load_detector_checkpoint
@@ -81,3 +96,28 @@ class TrainCategory:
         last = train_category(config, self.data, self.val, detector, self.out,
                               init=self.init)
         print(f"category classifier checkpoint: {last}")
+
+    def _recipe(self) -> None:
+        from perception.detector.category_train import train_category
+        from perception.detector.instances import SHIPPED_DETECTOR
+        from perception.training.recipe import (
+            load_recipe,
+            project_path,
+            run_stages,
+            stage_progress,
+        )
+
+        def train_stage(stage, data, val, run, init):
+            if not val:
+                raise UserError(f"stage {stage.name} has no [[stage.val]] frames to choose the"
+                                " votes' weight on")
+            detector = project_path(stage.detector) if stage.detector else SHIPPED_DETECTOR
+            return train_category(stage.train, data, val[0], detector, run, init=init)
+
+        def finished(stage, run):
+            return stage_progress(run, "category.json", "epoch") >= stage.train.epochs
+
+        last = run_stages(load_recipe(self.recipe, "category"), self.out, self.data_root,
+                          self.parallelism(), train_stage, finished)
+        if last is not None:
+            print(f"category classifier checkpoint: {last}")

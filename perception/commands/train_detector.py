@@ -7,17 +7,27 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from scenes.errors import UserError
+from sim.commands.scene import ParallelFlags
+
+SHIPPED_RECIPE = Path(__file__).resolve().parents[1] / "recipes" / "detector.toml"
+"""The recipe of the shipped detector (`perception/checkpoints/detector`, its network)."""
 
 
 @dataclass
-class TrainDetector:
-    """Train the RGB-D instance detector on `gen-data --target detector` frames (resumes
-    when RUN holds a run)."""
+class TrainDetector(ParallelFlags):
+    """Train the RGB-D instance detector: every stage of a recipe (default: the shipped
+    detector's), or one run on --data by hand; a run that exists in --out resumes."""
 
-    data: tuple[Path, ...]
-    """Folders of training frames (gen-data --target detector); several train as one set."""
     out: Path
-    """Run folder: last/ checkpoint, train_state.pt, log.csv, val.csv."""
+    """Run folder (a recipe: one per stage): last/ checkpoint, train_state.pt, log.csv,
+    val.csv."""
+    recipe: Path = SHIPPED_RECIPE
+    """Recipe file: stages, their frames (rendered from seeds where missing), settings and
+    starting weights. Unused with --data."""
+    data_root: Path = Path("data")
+    """Where a recipe's frame folders live (rendered there when missing)."""
+    data: tuple[Path, ...] = ()
+    """By hand: folders of training frames (gen-data --target detector), one set."""
     val: Path | None = None
     """Folder of validation frames, for mask AP during training."""
     steps: int = 4000
@@ -38,6 +48,9 @@ class TrainDetector:
     """Detector checkpoint folder a new run starts from (fine-tuning, a schedule of its own)."""
 
     def run(self) -> None:
+        command = " ".join(["inkl-grasp", *sys.argv[1:]])
+        if not self.data:
+            return self._recipe(command)
         from perception.detector.data import load_detector_shard
         from perception.detector.train import (
             DetectorTrainConfig,
@@ -68,6 +81,22 @@ class TrainDetector:
         config = DetectorTrainConfig(steps=self.steps, batch_size=self.batch_size, lr=self.lr,
                                      width=self.width, threads=self.threads, seed=self.seed,
                                      val_every=self.val_every)
-        last = train_detector(config, self.data, self.out, self.val,
-                              command=" ".join(["inkl-grasp", *sys.argv[1:]]), init=self.init)
+        last = train_detector(config, self.data, self.out, self.val, command=command,
+                              init=self.init)
         print(f"detector checkpoint: {last}")
+
+    def _recipe(self, command: str) -> None:
+        from perception.detector.train import train_detector
+        from perception.training.recipe import load_recipe, run_stages, stage_progress
+
+        def train_stage(stage, data, val, run, init):
+            return train_detector(stage.train, data, run, val[0] if val else None,
+                                  command=command, init=init)
+
+        def finished(stage, run):
+            return stage_progress(run, "config.json", "step") >= stage.train.steps
+
+        last = run_stages(load_recipe(self.recipe, "detector"), self.out, self.data_root,
+                          self.parallelism(), train_stage, finished)
+        if last is not None:
+            print(f"detector checkpoint: {last}")

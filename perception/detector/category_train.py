@@ -75,14 +75,12 @@ class CategoryTrainConfig:
     detections of fewer than 32 full-resolution pixels, 8 here)."""
     detector_crops: bool = False
     """Also train on a crop of each of the detector's detections on the training frames that
-    matches an object: the masks it will see at run time (on in the classifier shipped since
-    session 28: pile category 94.4 -> 97.2 %; its crops of 16,000 frames took 22 min)."""
+    matches an object: the masks it will see at run time (docs/decisions/crop-classifier.md)."""
     mask_jitter: float = 0.3
     """Share of crops whose mask grows (half of them) or shrinks by one pixel at a step."""
     colour_jitter: bool = False
     """Also recolour every crop at each step (`jitter_colours`): the test split's objects
-    wear other colours than the training split's (on in the classifier shipped since
-    session 33)."""
+    wear other colours than the training split's (docs/decisions/crop-classifier.md)."""
     threads: int = 2
     """torch CPU threads."""
     seed: int = 0

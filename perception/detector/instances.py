@@ -81,8 +81,8 @@ class GroupingConfig:
     split_share: float = 0.2
     """An instance is split in two where one connected region of its pixels, at least this
     share of them, votes for another category than most of the rest: objects nested in
-    one another (a mug in a bowl) share one centre. 1 never splits. Chosen on 200 pile
-    val frames (session 30, perception/README.md): 0.2 and 0.3 against 1."""
+    one another (a mug in a bowl) share one centre. 1 never splits (chosen on pile val
+    frames: docs/decisions/nested-objects.md)."""
     split_confidence: float = 0.7
     """...and where both parts' pixels give their categories this mean probability or more
     (an object torn between two categories is not split)."""
@@ -92,13 +92,8 @@ class InstanceDetector:
     """A trained `DetectorNet` and its grouping; ``name`` labels reports.
 
     ``mirror``: the network sees the frame and its mirror image (one batch of two) and
-    their outputs are averaged (`mirror_average`). Chosen with the seventh run on frames
-    at their stored half resolution, one pass against the average: 192 val frames AP50
-    91.5 -> 92.0, AP75 85.7 -> 86.8, category 96.0 -> 96.5 %; 192 pile frames it never
-    trained on 80.0 -> 81.0, 72.0 -> 73.8, 88.4 -> 89.8 %. On the test frames it gives
-    less (`benchmarks.detector --no-mirror` against the default, README): spread AP50 +0.2
-    and +0.5 with the seventh and eighth runs, pile +0.1; it doubles the network's time
-    (90 -> 132 ms a frame in all, eighth run)."""
+    their outputs are averaged (`mirror_average`; docs/decisions/detector-mirror.md: a
+    point or so of val AP for twice the network's time)."""
 
     def __init__(self, net: DetectorNet, grouping: GroupingConfig = GroupingConfig(),
                  checkpoint: Path | None = None, mirror: bool = True,

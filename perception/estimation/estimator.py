@@ -1,4 +1,4 @@
-"""PoseEstimator: the perception API of DESIGN.md.
+"""PoseEstimator: the perception API of docs/design.md.
 
     PoseEstimator.from_checkpoint(path | None)       # None: the shipped checkpoint
     PoseEstimator.estimate(rgb, depth, K, detections) -> list[PoseEstimate]

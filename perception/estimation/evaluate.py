@@ -61,7 +61,7 @@ def evaluate(estimator, frames: int, split: str = "test", min_points: int = 64,
              layout: str = "spread", max_objects: int = 6,
              parallelism: Parallelism = Parallelism(), masks: str = "renderer",
              detector: str | None = None) -> dict:
-    """Metrics JSON of DESIGN.md for ``estimator`` on ``frames`` rendered frames.
+    """Metrics JSON of docs/design.md for ``estimator`` on ``frames`` rendered frames.
 
     Objects with fewer than ``min_points`` valid depth pixels (hidden by others)
     are left out, as in the training data. ``sensor`` and ``textures`` choose the

@@ -3,37 +3,28 @@
     off_table, for_pose = trim_masks(detections, depth, K)
 
 INKL-Pose reads every depth pixel of a mask as the object's, and a few pixels
-of something else move its pose far: renderer masks dilated by 2 px took
-10 deg 5 cm from 90.7 to 26.8 % on 60 test frames, and on 400 val frames the
-detector's masks with the table cut away read 74.9 % where the same masks cut
-to the object's true outline read 89.6 (renderer masks: 91.1). What is left
-over after the table is mostly a neighbour's surface that the detector's
-grouping gave to this object: a strip along the outline where the two meet,
-or, where the grouping erred more, a thick piece of the neighbour.
+of something else move its pose far. What is left of a detector's mask after
+the table is mostly a neighbour's surface that the detector's grouping gave to
+this object: a strip along the outline where the two meet, or a thick piece of
+the neighbour.
 
-The depth tells them apart. Where one object stands in front of another, the
-depth jumps at the outline between them (the sensor loses half of such
-returns, `sim.sensor`); the surface of one object does not jump. So a mask is
-cut into its smooth parts at depth edges (a pixel with no return, or a
-4-neighbour more than ``depth_jump_m`` away in depth), and a part is kept when
+The depth tells them apart: where one object stands in front of another the
+depth jumps at the outline between them, while the surface of one object does
+not jump. So a mask is cut into its smooth parts at depth edges (a pixel with
+no return, or a 4-neighbour more than ``depth_jump_m`` away in depth), and a
+part is kept when
 
 - it touches the mask's core (the mask eroded by ``core_px``: a strip of a
-  neighbour is thinner than that and lies outside it), and
-- the smooth region of the scene it lies in is not another detection's: one
+  neighbour is thinner than that), and
+- the smooth region of the scene it lies in is not another detection's (one
   whose core holds more of that region, where this mask's core holds less
-  than ``own_share`` of its own there (a thick piece of a neighbour reaches
-  into the core, but it lies on the neighbour's surface, with the
-  neighbour's core), and
+  than ``own_share`` of its own there), and
 - it lies within ``max_gap_m`` (in 3D) of the part that holds most of the
-  core (a piece of something far away, the grouping's worst error, with no
-  detection of its own to claim it).
+  core (a piece of something far away that no detection claims).
 
 Thin parts of the object itself stay where they join it smoothly (a mug's
-handle, a laptop's lid edge), which eroding the whole mask took away: the
-erosion by 4 px shipped before read 83.1 % on those 400 val frames and cost
-mugs 16 points against the renderer's masks; trimmed so, they read 87.3 %
-(the steps tried are in perception/README.md, "Masks for pose, trimmed by
-depth").
+handle, a laptop's lid edge), which eroding the whole mask took away. The
+figures behind each setting: docs/decisions/masks-for-pose.md.
 
 Written by hand: a few array operations on `scipy.ndimage` labels; no
 library segments a mask by depth continuity against its neighbours' cores.
@@ -64,8 +55,7 @@ class PoseMaskConfig:
     detection's core, is the other's."""
     max_gap_m: float = 0.08
     """A part farther than this (m) from the part holding most of the core is not the
-    object's (chosen on val frames: 5 and 8 cm read 86.4 and 87.3 on 400 of them, 12 cm as
-    8 cm did on their first 200; 5 cm cut laptops' lids off)."""
+    object's."""
     min_kept: float = 0.5
     """Where less than this share of a mask would be kept, its core is used instead."""
 

@@ -67,6 +67,9 @@ class Stage:
     """The trainer's config (`TrainConfig`, `DetectorTrainConfig`, `CategoryTrainConfig`)."""
     loss: Any = None
     """`LossConfig` (pose stages only)."""
+    detector: str | None = None
+    """The detector whose detections a crop classifier's stage reads (None: the shipped
+    one)."""
 
 
 @dataclass(frozen=True)
@@ -120,6 +123,7 @@ def load_recipe(path: str | Path, kind: str) -> Recipe:
         raw = dict(raw)
         name = raw.pop("name", f"stage{i + 1}")
         init = raw.pop("init", None)
+        detector = raw.pop("detector", None)
         if init == "previous" and not stages:
             raise BadRecipe(f"{where}: the first stage has no previous stage to start from")
 
@@ -133,7 +137,7 @@ def load_recipe(path: str | Path, kind: str) -> Recipe:
             raise BadRecipe(f"{where}: a stage needs at least one [[stage.data]] folder")
         if len({spec.weight is None for spec in data}) > 1:
             raise BadRecipe(f"{where}: give every [[stage.data]] folder a weight, or none")
-        stages.append(Stage(name, init, data, val, train, loss))
+        stages.append(Stage(name, init, data, val, train, loss, detector))
     if not stages:
         raise BadRecipe(f"{path} has no [[stage]]")
     return Recipe(path, str(table.get("description", "")), tuple(stages))
@@ -204,5 +208,44 @@ def stage_init(recipe: Recipe, index: int, out: Path) -> Path | None:
         return None
     if init == "previous":
         return out / recipe.stages[index - 1].name / "last"
-    path = Path(init)
+    return project_path(init)
+
+
+def project_path(path: str) -> Path:
+    """``path`` as given where it exists or is absolute, else read from the repository."""
+    path = Path(path)
     return path if path.is_absolute() or path.exists() else PROJECT_ROOT / path
+
+
+def stage_progress(run: Path, config_name: str, key: str) -> int:
+    """How far the run in ``run`` got: ``key`` (step, epoch) of its last checkpoint's record
+    (``last/CONFIG_NAME``); 0 where it has none."""
+    import json
+
+    config = run / "last" / config_name
+    if not config.is_file():
+        return 0
+    return int(json.loads(config.read_text()).get("info", {}).get(key, 0))
+
+
+def run_stages(recipe: Recipe, out: Path, data_root: Path, parallelism, train_stage,
+               finished) -> Path | None:
+    """Runs every stage of ``recipe`` in order into ``out/STAGE``: its folders rendered
+    where they lack shards, then ``train_stage(stage, data, val, run, init)``; a stage
+    ``finished(stage, run)`` already is skipped. Returns the last stage's checkpoint, or None
+    where a stage stopped short (an interrupt: run the command again to resume it)."""
+    last = None
+    for i, stage in enumerate(recipe.stages):
+        run = out / stage.name
+        if finished(stage, run):
+            print(f"stage {stage.name}: finished ({run / 'last'})")
+            last = run / "last"
+            continue
+        data = ensure_folders(stage.data, data_root, parallelism)
+        val = ensure_folders(stage.val, data_root, parallelism)
+        last = train_stage(stage, data, val, run, stage_init(recipe, i, out))
+        if not finished(stage, run):
+            print(f"stage {stage.name} stopped at {last}; run the command again to resume")
+            return None
+        print(f"stage {stage.name}: {last}  (log: {run})")
+    return last

@@ -1,7 +1,7 @@
 """Laptop: a base and a lid hinged along x at the back edge, open 0-130 degrees.
 
 Laptops are light mock-ups (0.30-0.45 kg): a rigid 1.3 kg laptop held by an edge
-turns 24-29 deg in a parallel gripper (GRASP-NOTES.md).
+turns 24-29 deg in a parallel gripper (docs/grasp-physics.md).
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""`inkl-grasp render`: one frame of a scene to the files of DESIGN.md."""
+"""`inkl-grasp render`: one frame of a scene to the files of docs/design.md."""
 
 from __future__ import annotations
 

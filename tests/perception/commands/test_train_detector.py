@@ -42,3 +42,47 @@ def test_gen_data_refuses_a_first_frame_it_cannot_use(tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert "--first-frame must be 0 or more" in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "out").exists()
+
+
+TINY_DETECTOR_RECIPE = """
+kind = "detector"
+[[stage]]
+name = "first"
+[stage.train]
+steps = 2
+batch_size = 2
+width = 0.25
+val_every = 1000
+[[stage.data]]
+name = "frames"
+split = "val"
+frames = 2
+views_per_scene = 2
+max_objects = 3
+[[stage]]
+name = "second"
+init = "previous"
+[stage.train]
+steps = 1
+batch_size = 2
+width = 0.25
+val_every = 1000
+[[stage.data]]
+name = "more"
+split = "val"
+first_frame = 2
+frames = 2
+views_per_scene = 2
+max_objects = 3
+"""
+
+
+def test_a_detector_recipe_renders_its_frames_and_chains_its_stages(tmp_path):
+    recipe = tmp_path / "detector.toml"
+    recipe.write_text(TINY_DETECTOR_RECIPE)
+    run = tmp_path / "run"
+    assert main(["train-detector", "--recipe", str(recipe), "--out", str(run),
+                 "--data-root", str(tmp_path / "data")]) == 0
+    second = json.loads((run / "second" / "last" / "config.json").read_text())
+    assert second["info"]["step"] == 1
+    assert sorted(p.name for p in (tmp_path / "data").iterdir()) == ["frames", "more"]
