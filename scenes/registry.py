@@ -19,15 +19,19 @@ import pkgutil
 from scenes.instance import CATEGORIES, CategorySpec, ObjectInstance, check_category
 
 
+def each_module(package: str, attribute: str) -> list:
+    """``attribute`` of every module of ``package`` (a dotted name), in the modules' name
+    order: how each layer's per-category modules are found (a seventh category is one more
+    module, listed nowhere else)."""
+    path = importlib.import_module(package).__path__
+    return [getattr(importlib.import_module(f"{package}.{info.name}"), attribute)
+            for info in sorted(pkgutil.iter_modules(path), key=lambda i: i.name)]
+
+
 @functools.cache
 def specs() -> dict[str, CategorySpec]:
     """Category name -> its spec, in `CATEGORIES` order."""
-    import scenes.categories
-
-    found = {}
-    for info in pkgutil.iter_modules(scenes.categories.__path__):
-        module = importlib.import_module(f"scenes.categories.{info.name}")
-        found[module.SPEC.name] = module.SPEC
+    found = {spec.name: spec for spec in each_module("scenes.categories", "SPEC")}
     missing = sorted(set(CATEGORIES) - set(found))
     if missing:
         raise RuntimeError(f"no module of scenes.categories describes {', '.join(missing)}")

@@ -13,14 +13,13 @@ seventh category adds one module here.
 from __future__ import annotations
 
 import functools
-import importlib
-import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from grasping.grasps import Y_UP, CanonicalGrasp
+from scenes.registry import each_module
 
 
 @dataclass(frozen=True)
@@ -40,12 +39,8 @@ class CategoryGrasps:
 
 
 @functools.cache
-def _registry() -> dict[str, CategoryGrasps]:
-    found = {}
-    for info in pkgutil.iter_modules(__path__):
-        spec = importlib.import_module(f"{__name__}.{info.name}").GRASPS
-        found[spec.category] = spec
-    return found
+def _registry() -> dict:
+    return {spec.category: spec for spec in each_module(__name__, "GRASPS")}
 
 
 def grasps_of(category: str) -> CategoryGrasps:

@@ -13,12 +13,12 @@ module here.
 from __future__ import annotations
 
 import functools
-import importlib
-import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from scenes.registry import each_module
 
 
 def plain_body(size: np.ndarray) -> tuple[float, np.ndarray]:
@@ -56,12 +56,8 @@ class TableRules:
 
 
 @functools.cache
-def _registry() -> dict[str, TableRules]:
-    found = {}
-    for info in pkgutil.iter_modules(__path__):
-        rules = importlib.import_module(f"{__name__}.{info.name}").RULES
-        found[rules.category] = rules
-    return found
+def _registry() -> dict:
+    return {spec.category: spec for spec in each_module(__name__, "RULES")}
 
 
 def rules_of(category: str) -> TableRules:
