@@ -31,6 +31,7 @@ Two ways through a scene:
 from __future__ import annotations
 
 import time
+from collections import Counter
 from dataclasses import dataclass, replace
 
 import mujoco
@@ -104,6 +105,8 @@ class Episode:
         self.last_detections: dict[int, Detection] = {}
         self.last_perception: dict = {}
         self.last_grasp: Grasp | None = None
+        self.last_refusals: dict[int, Counter] = {}
+        """Per object, the candidate grasps each filter refused in the last `first_grasp`."""
 
     # -- hooks ----------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -236,9 +239,13 @@ class Episode:
             if len(attempts) >= 2 and not (attempts[-1].success or attempts[-2].success):
                 stopped = "two failures in a row"
                 break
+        # Why each object left had no grasp, by filter, where the round stopped on that.
+        refusals = self.last_refusals if stopped == "no grasp found" else {}
         still_on_table = [{"object_id": i, "category": self.world.objects[i].category,
                            "seen": i in self.last_beliefs,
-                           "failed": sum(a.object_id == i for a in attempts)}
+                           "failed": sum(a.object_id == i for a in attempts),
+                           **({"refused": dict(refusals[i].most_common())}
+                              if i in refusals else {})}
                           for i in self.on_table()]
         return ClearingRound(self.seed, n, attempts, stopped, still_on_table)
 
@@ -259,11 +266,14 @@ class Episode:
         planner = self.config.planner
         passes = [(order, False),
                   ([t for t in order if grasps_of(t.category).shallow_seen_top], True)]
+        self.last_refusals = {}
         for targets, shallow in passes:
             for target in targets:
                 others = self.neighbours(beliefs, target)
+                refused = self.last_refusals.setdefault(target.object_id, Counter())
                 grasp, _ = plan(target, others, self.world, planner, confident_only=True,
-                                shallow=shallow, path_check=self.path_followed)
+                                shallow=shallow, path_check=self.path_followed,
+                                refused=refused)
                 if grasp is not None:
                     return target, others, grasp
         return None

@@ -63,6 +63,7 @@ robot base) are `grasping.belief`'s.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from itertools import islice
@@ -88,6 +89,14 @@ same object repeats it."""
 CLOSING_SHIFTS_M = (0.0, -0.005, 0.005, -0.01, 0.01)
 """Slides along the closing axis tried, in order, until a grasp fits and is clear (an
 estimate a centimetre off puts a finger on a camera's lens, or a can's axis off centre)."""
+REFUSALS = ("pose_not_trusted", "repeats_a_failure", "approach_from_below", "nothing_in_sweep",
+            "too_wide", "off_centre", "table", "neighbour", "target", "ik_unreachable",
+            "path_not_followed")
+"""Why a candidate grasp was refused, in the order the filters run (`plan`'s ``refused``):
+placed by a pose the scene did not confirm; a grasp that already failed; from below; its
+sweep sees none of the target's points; the feature too wide for the opening; off the
+feature's centre; the hand into the table, into a neighbour, onto the target; no IK to it;
+a path the controller would not follow."""
 LEAN_DEG = (15.0, 30.0)
 """Leans back toward the robot (deg) tried, in order, for top-down grasps IK does not reach
 straight down (`_leaned`)."""
@@ -162,12 +171,14 @@ def _wrist_turn(T_world_tcp: np.ndarray, T_home: np.ndarray) -> float:
 
 def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: np.ndarray,
                      config: PlannerConfig = PlannerConfig(), confident_only: bool = False,
-                     shallow: bool = True) -> list[Grasp]:
+                     shallow: bool = True, refused: Counter | None = None) -> list[Grasp]:
     """World grasps of ``target`` that pass the geometric filters (1-3), best first: the
     category's canonical grasps posed by the estimate, and top-down grasps over the seen
     top (`grasping.seen_grasps`), ranked below them; ``confident_only``: none placed by a
     pose the scene did not confirm (`is_confident`), which are then not even posed;
-    ``shallow``: the seen-top grasps at their shallow depth too, where the category allows."""
+    ``shallow``: the seen-top grasps at their shallow depth too, where the category allows;
+    ``refused``: counts each refused candidate under its `REFUSALS` reason."""
+    refused = Counter() if refused is None else refused
     T, kept = upright_frame(target)
     points = None
     if target.points_world is not None and len(target.points_world):
@@ -175,7 +186,10 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
     poses = []  # (name, world pose, feature width, prior)
     table_up = T[2, :3]  # world +z in the canonical frame
     by_pose = pose_confident(target) or not confident_only  # the rule of `is_confident`
-    for g in canonical_grasps(target.category, target.size, points, table_up) if by_pose else []:
+    canonical = canonical_grasps(target.category, target.size, points, table_up)
+    if not by_pose:
+        refused["pose_not_trusted"] += len(canonical)
+    for g in canonical if by_pose else []:
         if kept is not None and g.name not in kept:
             continue
         if g.T_obj_tcp[1, 2] < -TOP_DOWN_COS and T[2, 1] > TOP_DOWN_COS:
@@ -195,11 +209,14 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
     out = []
     for name, pose, feature_width, prior in poses:
         if _repeats_a_failure(pose, target.failed_grasps):
+            refused["repeats_a_failure"] += 1
             continue
-        grasp = _filtered(name, pose, feature_width, prior, target, others, T_home, config,
-                          seen_required=points is not None)
+        grasp, why = _filtered(name, pose, feature_width, prior, target, others, T_home,
+                               config, seen_required=points is not None)
         if grasp is not None:
             out.append(grasp)
+        else:
+            refused[why] += 1
     return sorted(out, key=lambda gr: -gr.score)
 
 
@@ -215,80 +232,90 @@ def _repeats_a_failure(pose: np.ndarray, failed: tuple[np.ndarray, ...]) -> bool
 
 def _filtered(name: str, pose: np.ndarray, feature_width: float, prior: float,
               target: ObjectBelief, others: list[ObjectBelief], T_home: np.ndarray,
-              config: PlannerConfig, seen_required: bool) -> Grasp | None:
+              config: PlannerConfig, seen_required: bool) -> tuple[Grasp | None, str]:
     """The grasp at ``pose`` after filters 1-3 (slid along its closing axis when that makes
-    it fit and clear), scored; None when no slide passes."""
+    it fit and clear), scored, and ""; (None, the `REFUSALS` reason of the unslid pose) when
+    no slide passes."""
     if pose[2, 2] > config.max_approach_up:
-        return None
+        return None, "approach_from_below"
     flipped = pose @ FLIP
     if _wrist_turn(flipped, T_home) < _wrist_turn(pose, T_home):
         pose = flipped
+    first_reason = ""
     for shift in CLOSING_SHIFTS_M:
         shifted = pose.copy()
         shifted[:3, 3] += shift * pose[:3, 1]
-        fit = _fit(shifted, feature_width, target, seen_required, config)
-        if fit is None:
-            continue
-        width, opening = fit
-        if abs(shift) > (opening - width) / 2 - 0.003:
-            continue  # the feature would no longer sit between the open fingers (3 mm)
-        if not _clear(shifted, opening, target, others, config):
+        fit, why = _fit(shifted, feature_width, target, seen_required, config)
+        if fit is not None:
+            width, opening = fit
+            if abs(shift) > (opening - width) / 2 - 0.003:
+                why = "off_centre"  # the feature would no longer sit between the fingers
+            else:
+                why = _clear(shifted, opening, target, others, config)
+        if why:
+            first_reason = first_reason or why
             continue
         score = (prior + 0.3 * float(-pose[2, 2]) - 0.2 * _wrist_turn(pose, T_home) / np.pi
                  - 5.0 * abs(shift))
         return Grasp(shifted, width, config.pre_grasp_offset_m, score, opening, name,
-                     target.object_id, prior)
-    return None
+                     target.object_id, prior), ""
+    return None, first_reason
 
 
 def _fit(pose: np.ndarray, feature_width: float, target: ObjectBelief, seen_required: bool,
-         config: PlannerConfig) -> tuple[float, float] | None:
-    """(width, opening) of a grasp, or None when its sweep sees nothing or it is too wide."""
+         config: PlannerConfig) -> tuple[tuple[float, float] | None, str]:
+    """((width, opening) of a grasp, ""), or (None, why): its sweep sees nothing, or the
+    feature is too wide."""
     seen = observed_width(pose, target.points_world)
     if seen is None and seen_required:
-        return None
+        return None, "nothing_in_sweep"
     width = feature_width if seen is None else min(feature_width, seen)
     if width > GRIPPER_OPENING_M - config.width_margin_m:
-        return None
-    return width, min(GRIPPER_OPENING_M, width + config.opening_play_m)
+        return None, "too_wide"
+    return (width, min(GRIPPER_OPENING_M, width + config.opening_play_m)), ""
 
 
 def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[ObjectBelief],
-           config: PlannerConfig) -> bool:
-    """Hand clear of the table and other objects at the grasp and along the approach."""
+           config: PlannerConfig) -> str:
+    """"" where the hand is clear of the table and other objects at the grasp and along the
+    approach, else what it meets: "table", "neighbour" or "target"."""
     for s in (0.0, 0.25, 0.5, 0.75, 1.0):  # the hand is 6 cm deep: no gap along the way
         p = pose.copy()
         p[:3, 3] -= s * config.pre_grasp_offset_m * pose[:3, 2]
         boxes = hand_boxes(p, opening)
         if s == 0.0 and min(lowest_z(b) for b in boxes) < config.table_clearance_m:
-            return False
+            return "table"
         if any(hits(boxes[0], other, config.object_margin_m) for other in others) or any(
                 hits(box, other, config.finger_neighbour_margin_m)
                 for other in others for box in boxes[1:]):
-            return False
+            return "neighbour"
         # The palm stays off the target itself, and the open fingers land beside it; a
         # finger that only grazes it (an estimate a few mm off) slides down its side.
         if hits(boxes[0], target, 0.0) or any(hits(box, target, -config.finger_graze_m)
                                                for box in boxes[1:]):
-            return False
-    return True
+            return "target"
+    return ""
 
 
 def plan(target: ObjectBelief, others: list[ObjectBelief], world,
          config: PlannerConfig = PlannerConfig(), confident_only: bool = False,
-         shallow: bool = True, path_check=None) -> tuple[Grasp | None, str]:
+         shallow: bool = True, path_check=None, refused: Counter | None = None
+         ) -> tuple[Grasp | None, str]:
     """The best reachable grasp of ``target``, or None with the failure reason;
     ``confident_only``: none placed by a pose the scene did not confirm (`is_confident`);
     ``shallow``: shallow seen-top grasps allowed (`candidate_grasps`); ``path_check``: a
     callable taking a reached `Grasp` (its ``q_grasp`` solved), False where the controller
-    would not follow the path to it (`Episode.path_followed`)."""
+    would not follow the path to it (`Episode.path_followed`); ``refused``: counts every
+    refused candidate under its `REFUSALS` reason (the leaned ones not counted)."""
     from grasping.controller import home_tcp_pose
 
+    refused = Counter() if refused is None else refused
     T_home = home_tcp_pose(world)
-    candidates = candidate_grasps(target, others, T_home, config, confident_only, shallow)
+    candidates = candidate_grasps(target, others, T_home, config, confident_only, shallow,
+                                  refused)
     if not candidates:
         return None, "no_grasp_found"
-    reached = _first_reachable(candidates[:config.max_ik_checks], world, path_check)
+    reached = _first_reachable(candidates[:config.max_ik_checks], world, path_check, refused)
     if reached is None:  # too far to come straight down: lean back toward the robot
         # Lazily: a lean is filtered (collision checks) only when IK is to try it.
         leaned = (g for deg in LEAN_DEG for grasp in candidates[:config.max_ik_checks]
@@ -297,13 +324,16 @@ def plan(target: ObjectBelief, others: list[ObjectBelief], world,
     return (reached, "") if reached is not None else (None, "ik_failed")
 
 
-def _first_reachable(grasps: Iterable[Grasp], world, path_check=None) -> Grasp | None:
+def _first_reachable(grasps: Iterable[Grasp], world, path_check=None,
+                     refused: Counter | None = None) -> Grasp | None:
     """The first of ``grasps`` whose pre-grasp and grasp IK reaches (either way round: the
     same grasp for a parallel gripper), and whose path ``path_check`` (where given) passes,
-    with its joint configuration; None if none."""
+    with its joint configuration; None if none. ``refused`` counts the grasps checked in
+    vain: "ik_unreachable" both ways round, else "path_not_followed"."""
     from grasping.controller import solve_reachability
 
     for grasp in grasps:
+        why = "ik_unreachable"
         for variant in (grasp, _flipped(grasp)):
             ok_pre, q_pre = solve_reachability(world, variant.T_world_pregrasp)
             if not ok_pre:
@@ -314,6 +344,9 @@ def _first_reachable(grasps: Iterable[Grasp], world, path_check=None) -> Grasp |
             variant.q_grasp = q
             if path_check is None or path_check(variant):
                 return variant
+            why = "path_not_followed"
+        if refused is not None:
+            refused[why] += 1
     return None
 
 
@@ -338,7 +371,7 @@ def _leaned(grasp: Grasp, deg: float, target: ObjectBelief, others: list[ObjectB
         return None
     seen = target.points_world is not None and len(target.points_world) > 0
     return _filtered(grasp.source, pose, grasp.width, grasp.prior, target, others, T_home,
-                     config, seen_required=seen)
+                     config, seen_required=seen)[0]
 
 
 def is_confident(grasp: Grasp, target: ObjectBelief) -> bool:

@@ -41,16 +41,18 @@ class ClearingRound:
     left: list[dict] = field(default_factory=list)
     """The objects still on the table when it stopped: ``{"object_id", "category", "seen"
     (an estimate of it came out of the round's last perception), "failed" (attempts on it
-    that failed)}``."""
+    that failed), "refused" (where the round stopped on "no grasp found": how many of its
+    candidate grasps each filter refused, `grasping.planner.REFUSALS`)}``."""
 
     @property
     def removed(self) -> int:
         return sum(r.success for r in self.attempts)
 
     @property
-    def gsr(self) -> float:
-        """Grasp success rate: successes / attempts (1.0 with no attempt)."""
-        return self.removed / len(self.attempts) if self.attempts else 1.0
+    def gsr(self) -> float | None:
+        """Grasp success rate: successes / attempts; None with no attempt (no rate, not 100 %:
+        shown as "-")."""
+        return self.removed / len(self.attempts) if self.attempts else None
 
     @property
     def dr(self) -> float:

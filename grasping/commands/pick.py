@@ -88,8 +88,13 @@ class Pick(SceneArgs, MaskFlags):
                   f" {r.wall_s:.1f} |")
         s = report["summary"]
         if clearing is not None:
+            gsr = "-" if s["gsr"] is None else f"{100 * s['gsr']:.0f} %"
             print(f"cleared {s['removed']}/{s['objects']} objects in {s['attempted']} attempts"
-                  f" (GSR {100 * s['gsr']:.0f} %, DR {100 * s['dr']:.0f} %; stopped:"
-                  f" {s['stopped']})")
+                  f" (GSR {gsr}, DR {100 * s['dr']:.0f} %; stopped: {s['stopped']})")
+            for left in s["left"]:
+                if left.get("refused"):
+                    why = ", ".join(f"{k} {v}" for k, v in left["refused"].items())
+                    print(f"  object {left['object_id']} ({left['category']}): no grasp;"
+                          f" candidates refused: {why}")
         print(f"{s['succeeded']}/{s['attempted']} picked -> {self.out / 'report.json'}"
               + (f", {self.out / 'video.mp4'}" if self.video else ""))

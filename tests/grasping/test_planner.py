@@ -46,15 +46,27 @@ def test_symmetric_objects_expand_about_their_axis():
     assert len({tuple(np.round(a, 6)) for a in approaches}) == 16
 
 
-def test_too_wide_features_and_blocked_grasps_are_filtered():
+def test_too_wide_features_and_blocked_grasps_are_filtered_and_counted():
+    from collections import Counter
+
     wide = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.09, 0.12, 0.09]))
-    assert candidate_grasps(wide, [], HOME) == []
+    refused = Counter()
+    assert candidate_grasps(wide, [], HOME, refused=refused) == []
+    assert refused == {"too_wide": 32}  # 16 top-down and 16 side grasps, each too wide
     can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.06, 0.12, 0.06]))
     free = candidate_grasps(can, [], HOME)
     # A tall box right beside it blocks every grasp whose fingers or palm would meet it.
     wall = ObjectBelief(1, "camera", upright(0.5, 0.075, 0.0, 0.15), np.array([0.4, 0.3, 0.05]))
-    blocked = candidate_grasps(can, [wall], HOME)
+    refused = Counter()
+    blocked = candidate_grasps(can, [wall], HOME, refused=refused)
     assert len(blocked) < len(free)
+    assert refused["neighbour"] == len(free) - len(blocked)
+    # An unconfirmed pose places nothing a clearing round tries: counted, not posed.
+    unsure = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.06, 0.12, 0.06]),
+                          pose_trusted=False)
+    refused = Counter()
+    assert candidate_grasps(unsure, [], HOME, confident_only=True, refused=refused) == []
+    assert refused == {"pose_not_trusted": 32}
     for g in blocked:
         T = wall.T_world_obj
         assert not any(boxes_overlap(c, R, h, T[:3, 3], T[:3, :3], wall.size / 2)

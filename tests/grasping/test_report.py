@@ -20,9 +20,10 @@ def test_a_round_counts_successes_over_attempts_and_over_objects():
                                                                           "no grasp found")
 
 
-def test_a_round_without_attempts_has_full_gsr_and_no_declutter():
+def test_a_round_without_attempts_has_no_gsr_and_no_declutter():
     empty = ClearingRound(seed=0, objects=4, attempts=[], stopped="nothing detected")
-    assert empty.gsr == 1.0 and empty.dr == 0.0
+    assert empty.gsr is None and empty.dr == 0.0  # no attempt: no rate, never 100 %
+    assert empty.summary()["gsr"] is None
 
 
 def test_the_report_names_its_protocol_and_keeps_every_attempt_with_its_reason():
