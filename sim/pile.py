@@ -3,10 +3,12 @@
 VGN's and GIGA's pile scenes, in this world: the arm turns aside, each object
 starts parked on the floor beside the table; in turn it is lifted to its drop pose (a random
 orientation, its lowest point 10-30 cm above the highest object near its drop
-point, or the table), let go, and stepped until everything rests. A pile that
-keeps moving after `PILE_SETTLE_S`, or loses an object off the table, is
-refused with its reason (`PileError`); `sim.world.World.from_layout` then
-drops the same objects again from another draw.
+point, or the table), let go, and stepped until everything rests. A drop that
+keeps the pile moving after `PILE_SETTLE_S`, or leaves an object off the table or out
+of the arm's reach, is undone (the world put back as it was before it) and the object
+dropped again from a pose drawn afresh, up to `REDROPS` times; only then is the pile
+refused with its reason (`PileError`), and `sim.world.World.from_layout` drops the
+same objects again from another draw.
 """
 
 from __future__ import annotations
@@ -29,6 +31,9 @@ REACH_Y = 0.40
 the Panda's reach from above. An object that bounces or rolls beyond is dropped again."""
 NEAR_M = 0.15
 """Objects whose centre lies this close (m, in the plane) to a drop point raise its height."""
+REDROPS = 6
+"""Times an object whose drop failed is dropped again, from a pose drawn afresh (seeded by
+the object and the attempt), before the pile is refused."""
 
 
 class PileError(LayoutError):
@@ -48,28 +53,67 @@ def park_pile(world) -> None:
 def drop_pile(world) -> float:
     """Drops every parked object (`park_pile`) in order; returns the simulated time taken.
 
-    Raises `PileError` naming the object that did not settle or fell off the table.
+    Raises `PileError` naming the object that did not settle or fell off the table, after
+    `REDROPS` fresh drops of it failed too.
     """
     model, data = world.model, world.data
     dropped = [o for o in world.objects if o.placement.dropped]
     stow_arm(world)
     total = 0.0
-    for obj in dropped:
-        p = obj.placement
-        w, x, y, z = p.drop_quat
-        R = Rotation.from_quat([x, y, z, w]).as_matrix()
-        corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
-                            for sz in (-.5, .5)]) * obj.instance.size
-        lowest = float((corners @ R.T)[:, 2].min())
-        below = max([0.0] + [_top(world, o) for o in dropped if o is not obj
-                             and _on_table(world, o) and np.hypot(*(_xy(world, o)
-                                                                    - [p.x, p.y])) < NEAR_M])
-        data.qpos[obj.qpos_adr:obj.qpos_adr + 7] = [p.x, p.y, below + p.drop_height - lowest,
-                                                   w, x, y, z]
-        data.qvel[obj.dof_adr:obj.dof_adr + 6] = 0.0
-        mujoco.mj_forward(model, data)
-        total += _settle(world, obj)
-    for obj in dropped:
+    for k, obj in enumerate(dropped):
+        before = _state(data)
+        for attempt in range(REDROPS + 1):
+            pose = _drop_pose(obj, attempt)
+            try:
+                total += _drop(world, obj, dropped, *pose)
+                _check_resting(world, dropped[:k + 1])
+                break
+            except PileError:
+                if attempt == REDROPS:
+                    raise
+                _restore(model, data, before)
+    data.qvel[:] = 0.0  # what still creeps, stops
+    world.home()  # back over the pile, which now lies below the hand
+    return total
+
+
+def _drop_pose(obj, attempt: int) -> tuple[float, float, tuple, float]:
+    """(x, y, quaternion w x y z, drop height) of an object's ``attempt``-th drop: its
+    placement's at first, then drawn afresh over the pile region (seeded by the object)."""
+    p = obj.placement
+    if attempt == 0:
+        return p.x, p.y, p.drop_quat, p.drop_height
+    from scenes.layout import PickArea
+
+    area = PickArea()
+    rng = np.random.default_rng([p.instance_seed, obj.id, attempt, 0x9E1E])
+    half = area.pile_side / 2
+    x, y = (np.asarray(area.pile_centre) + rng.uniform(-half, half, 2)).tolist()
+    q = Rotation.random(random_state=rng).as_quat()  # (x, y, z, w)
+    return x, y, (q[3], q[0], q[1], q[2]), float(rng.uniform(*area.drop_range))
+
+
+def _drop(world, obj, dropped, x: float, y: float, quat, height: float) -> float:
+    """Lets ``obj`` fall from (x, y), turned by ``quat``, its lowest point ``height`` above
+    what lies below; returns the simulated time it took to come to rest."""
+    model, data = world.model, world.data
+    w, qx, qy, qz = quat
+    R = Rotation.from_quat([qx, qy, qz, w]).as_matrix()
+    corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
+                        for sz in (-.5, .5)]) * obj.instance.size
+    lowest = float((corners @ R.T)[:, 2].min())
+    below = max([0.0] + [_top(world, o) for o in dropped if o is not obj
+                         and _on_table(world, o) and np.hypot(*(_xy(world, o)
+                                                                - [x, y])) < NEAR_M])
+    data.qpos[obj.qpos_adr:obj.qpos_adr + 7] = [x, y, below + height - lowest, w, qx, qy, qz]
+    data.qvel[obj.dof_adr:obj.dof_adr + 6] = 0.0
+    mujoco.mj_forward(model, data)
+    return _settle(world, obj)
+
+
+def _check_resting(world, objects) -> None:
+    """`PileError` for the first of ``objects`` off the table or out of the arm's reach."""
+    for obj in objects:
         if not _on_table(world, obj):
             raise PileError(f"object {obj.id} ({obj.category}) fell off the table when the"
                             " pile was dropped")
@@ -77,9 +121,21 @@ def drop_pile(world) -> float:
         if not (REACH_X[0] <= x <= REACH_X[1] and abs(y) <= REACH_Y):
             raise PileError(f"object {obj.id} ({obj.category}) rolled out of the arm's reach"
                             f" (to x {x:.2f} m, y {y:.2f} m) when the pile was dropped")
-    data.qvel[:] = 0.0  # what still creeps, stops
-    world.home()  # back over the pile, which now lies below the hand
-    return total
+
+
+def _state(data) -> dict:
+    return {name: getattr(data, name).copy() for name in ("qpos", "qvel", "act", "ctrl",
+                                                           "qacc_warmstart")} | \
+        {"time": float(data.time)}
+
+
+def _restore(model, data, state: dict) -> None:
+    for name, value in state.items():
+        if name == "time":
+            data.time = value
+        else:
+            getattr(data, name)[:] = value
+    mujoco.mj_forward(model, data)
 
 
 def stow_arm(world) -> None:

@@ -42,3 +42,33 @@ def test_a_pile_that_does_not_settle_is_refused_in_one_line(monkeypatch, tmp_pat
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "did not settle" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_an_object_whose_drop_fails_is_dropped_again_not_the_whole_pile(monkeypatch):
+    from dataclasses import replace
+
+    from scenes.layout import sample_layout
+
+    placements = sample_layout(3, 3, layout="pile")
+    # The second object's own drop point lies beyond the table's edge: it falls off, is put
+    # back as it was and dropped from a pose drawn afresh, and the pile stands.
+    placements[1] = replace(placements[1], x=1.5)
+    world = World.build(placements, WorldConfig(robot=False))
+    for obj in world.objects:
+        x, _, z = world.T_world_obj(obj)[:3, 3]
+        assert abs(x - world.config.table_center_x) < world.config.table_half_extents[0]
+        assert z > 0
+    # Dropped from its own point, the same object falls off and, with no fresh drops left,
+    # the pile is refused naming it.
+    monkeypatch.setattr("sim.pile.REDROPS", 0)
+    with pytest.raises(PileError, match="object 1 .* fell off the table"):
+        World.build(placements, WorldConfig(robot=False))
+
+
+@pytest.mark.slow
+def test_every_ten_object_pile_of_the_benchmark_seeds_is_built():
+    """Seeds 1 and 5 lost an object off the table on every one of their nine draws when a
+    failed drop redrew the whole pile."""
+    for seed in (1, 5):
+        world = World.from_layout(seed, 10, layout="pile", config=WorldConfig(robot=False))
+        assert len(world.objects) == 10
