@@ -6,7 +6,9 @@ out as detections, and the detector reports every candidate with its score
 (mask AP needs the unlikely ones too). A detection is kept when it scores at
 least `MIN_SCORE` (``low_score`` otherwise), its observed points lie over
 the pick area, above the table top and below the arm's height at home
-(``off_table`` otherwise; ``no_depth`` when its mask holds no depth return).
+(``off_table`` otherwise; ``no_depth`` when its mask holds no depth return). An
+object proposed from the depth (``source="depth"``: one the detector missed) needs no
+score: the depth is its evidence.
 The grasp is planned from the detection and its estimate alone; only the
 scoring needs to know which simulated object the hand went for, so each
 kept detection is labelled with the object whose renderer mask it overlaps
@@ -105,7 +107,7 @@ def assign_detections(found: list, T_world_cam: np.ndarray, instances: np.ndarra
     rejected: list[Rejected] = []
     for i in sorted(range(len(found)), key=lambda i: -found[i].detection.score):
         det, cam = found[i].detection, found[i].points
-        if det.score < min_score:
+        if det.score < min_score and det.source != "depth":  # depth's score: only a name's
             rejected.append(Rejected(det.category, det.score, "low_score", i))
             continue
         if len(cam) == 0:

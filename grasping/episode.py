@@ -120,15 +120,21 @@ class Episode:
             self.on_tick()
 
     # -- perception ---------------------------------------------------------------------
-    def perceive(self) -> tuple[dict[int, ObjectBelief], dict[int, dict]]:
+    def perceive(self, propose: bool = False) -> tuple[dict[int, ObjectBelief], dict[int, dict]]:
         """Renders the scene as it now is through the sensor model and perceives it
-        (`perceive.perceive_frame`): the beliefs and the estimates as JSON, by object id."""
-        frame = self.renderer.render()
-        if self.sensor is not None:
-            rng = np.random.default_rng([self.seed, self.perceptions, 0x5E45])
-            frame = self.sensor.apply(frame, rng)
-        self.perceptions += 1
-        seen = perceive_frame(frame, self.world, self.estimator, self.detector, self.parked)
+        (`perceive.perceive_frame`): the beliefs and the estimates as JSON, by object id.
+        ``propose``: the last frame again, with the objects the detector missed proposed
+        from its depth (no new render)."""
+        if propose and self.last_frame is not None:
+            frame = self.last_frame
+        else:
+            frame = self.renderer.render()
+            if self.sensor is not None:
+                rng = np.random.default_rng([self.seed, self.perceptions, 0x5E45])
+                frame = self.sensor.apply(frame, rng)
+            self.perceptions += 1
+        seen = perceive_frame(frame, self.world, self.estimator, self.detector, self.parked,
+                              propose=propose)
         self.last_frame, self.last_beliefs, self.last_unclaimed = (
             frame, seen.beliefs, seen.unclaimed)
         self.last_perception = seen.summary
@@ -215,16 +221,11 @@ class Episode:
                 stopped = "table clear"
                 break
             start = time.perf_counter()
-            beliefs, raw = self.perceive()  # renders only: ``left`` still holds
-            # A failed grasp is evidence against the pose it was placed by: the object's
-            # pose no longer places confident grasps (`belief.pose_confident`), and the
-            # grasps that failed are not repeated.
-            beliefs = {i: replace(b, failed_grasps=tuple(failed_grasps[i]))
-                       if i in failed_grasps else b for i, b in beliefs.items()}
-            order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
-            if failed_last is not None:  # the object that just failed goes to the back
-                order.sort(key=lambda b: b.object_id == failed_last)
-            result = self._first_graspable(order, beliefs, raw)
+            result = self._next_attempt(left, failed_grasps, failed_last)
+            if result is None and self.detector is not None:
+                # Before the round stops: what the depth shows and no detection claims may
+                # be an object the detector missed (a texture it never saw).
+                result = self._next_attempt(left, failed_grasps, failed_last, propose=True)
             if result is None:
                 unseen = self.detector is not None and not left & set(self.last_detections)
                 stopped = "nothing detected" if unseen else "no grasp found"
@@ -248,6 +249,22 @@ class Episode:
                               if i in refusals else {})}
                           for i in self.on_table()]
         return ClearingRound(self.seed, n, attempts, stopped, still_on_table)
+
+    def _next_attempt(self, left: set[int], failed_grasps: dict, failed_last: int | None,
+                      propose: bool = False) -> PickResult | None:
+        """Perceives the scene and executes the first confident grasp of the objects
+        ``left``, in the pick order; None when none has one. ``propose``: the last frame,
+        with objects proposed from its depth (`perceive`)."""
+        beliefs, raw = self.perceive(propose)  # renders only: ``left`` still holds
+        # A failed grasp is evidence against the pose it was placed by: the object's pose no
+        # longer places confident grasps (`belief.pose_confident`), and the grasps that
+        # failed are not repeated.
+        beliefs = {i: replace(b, failed_grasps=tuple(failed_grasps[i]))
+                   if i in failed_grasps else b for i, b in beliefs.items()}
+        order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
+        if failed_last is not None:  # the object that just failed goes to the back
+            order.sort(key=lambda b: b.object_id == failed_last)
+        return self._first_graspable(order, beliefs, raw)
 
     def _first_graspable(self, order: list[ObjectBelief], beliefs: dict, raw: dict
                          ) -> PickResult | None:

@@ -100,8 +100,11 @@ def estimated_beliefs(frame: Frame, seen: FramePerception, refines: bool,
 
 
 def perceive_frame(frame: Frame, world: World, estimator, detector=None,
-                   parked: AbstractSet[int] = frozenset()) -> Perception:
-    """Beliefs about the objects of ``world`` not in ``parked``, from one ``frame``.
+                   parked: AbstractSet[int] = frozenset(), propose: bool = False
+                   ) -> Perception:
+    """Beliefs about the objects of ``world`` not in ``parked``, from one ``frame``;
+    ``propose``: with the detector, objects it missed are proposed from the depth too
+    (`perception.estimation.proposals`).
 
     Args:
         estimator: a pose estimator (`perception.estimation.registry`), or an
@@ -130,9 +133,12 @@ def perceive_frame(frame: Frame, world: World, estimator, detector=None,
             return kept, [r.index for r in why_not if r.reason == "duplicate"]
 
         seen = perceive(frame.rgb, frame.depth, frame.K, estimator, detector=detector,
-                        select=select)
+                        select=select, propose=propose)
         summary = {"masks": "detector", "detections": len(seen.found),
                    "rejected": [r.to_json() for r in rejected]}
+        proposed = sum(f.detection.source == "depth" for f in seen.found)
+        if proposed:
+            summary["proposed_from_depth"] = proposed
     unclaimed = over_pick_area(to_world(frame, seen.unclaimed(CLAIM_GROWTH_PX)))
     if oracle:
         beliefs = estimator.beliefs(frame, seen)

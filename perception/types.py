@@ -22,6 +22,10 @@ class Detection:
     """One of `scenes.instance.CATEGORIES`."""
     score: float = 1.0
     """Detector confidence in [0, 1] (1 for the renderer's masks)."""
+    source: str = "detector"
+    """Where the mask came from: "detector" (or the caller's masks), or "depth" (an object
+    the detector missed, proposed from the depth above the table:
+    `perception.estimation.proposals`)."""
 
 
 @dataclass

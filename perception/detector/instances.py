@@ -160,6 +160,25 @@ class InstanceDetector:
         return instances_as_detections(masks, votes, heights, self.grouping)
 
 
+    def name_masks(self, rgb: np.ndarray, depth: np.ndarray, masks: list[np.ndarray]
+             ) -> list[tuple[str, float]]:
+        """(category, probability) of each of ``masks`` (H, W) bool, named by the crop
+        classifier alone (a mask found some other way than by the network: no votes);
+        ("", 0.0) for a mask with no pixel at half resolution, or without a classifier."""
+        if self.classifier is None or not masks:
+            return [("", 0.0)] * len(masks)
+        small_rgb, small_depth = downsample(rgb, np.nan_to_num(depth, nan=0.0, posinf=0.0))
+        small = np.stack([m[::2, ::2] for m in masks])
+        seen = small.any(axis=(1, 2))
+        out = [("", 0.0)] * len(masks)
+        if seen.any():
+            probs = category_probabilities(self.classifier[0],
+                                           *object_crops(small_rgb, small_depth, small[seen]))
+            for i, p in zip(np.flatnonzero(seen), probs, strict=True):
+                out[i] = (CATEGORIES[int(p.argmax())], float(p.max()))
+        return out
+
+
 def mirror_average(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """One frame's outputs from those of the frame and its mirror image.
 

@@ -32,7 +32,7 @@ library segments a mask by depth continuity against its neighbours' cores.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -87,9 +87,9 @@ def trim_masks(detections: list[Detection], depth: np.ndarray, K: np.ndarray,
             v, u = np.nonzero(mask & (depth > 0) & np.isfinite(depth))
             low = plane.height(pixels_to_points(u, v, depth[v, u], K)) < config.table_clearance_m
             mask[v[low], u[low]] = False
-        off_table.append(Detection(mask, det.category, det.score))
+        off_table.append(replace(det, mask=mask))
     own = own_surface([d.mask for d in off_table], depth, K, config)
-    for_pose = [Detection(m, d.category, d.score) for m, d in zip(own, off_table, strict=True)]
+    for_pose = [replace(d, mask=m) for m, d in zip(own, off_table, strict=True)]
     return off_table, for_pose
 
 

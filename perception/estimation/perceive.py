@@ -18,7 +18,7 @@ estimates nothing (a caller with ground-truth poses still gets the points).
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.ndimage import binary_dilation
@@ -87,7 +87,8 @@ class FramePerception:
 
 def perceive(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray, estimator=None, *,
              detector=None, select: Selection | None = None,
-             masks: dict[Hashable, Detection] | None = None) -> FramePerception:
+             masks: dict[Hashable, Detection] | None = None, propose: bool = False,
+             propose_over: float = 0.3) -> FramePerception:
     """The objects of one frame, through ``detector`` (and ``select``) or the given ``masks``.
 
     Args:
@@ -97,12 +98,24 @@ def perceive(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray, estimator=None, 
         detector: an `perception.detector.instances.InstanceDetector`; with it, ``select``
             is required and ``masks`` unused.
         masks: the caller's masks by key, read as they are (no trimming).
+        propose: with a detector, also hand ``select`` the objects the depth shows and no
+            detection scoring ``propose_over`` or more claims
+            (`perception.estimation.proposals`: ``source="depth"``, after the detector's;
+            only those its crop classifier could name: a pose needs a category).
     """
     if detector is not None:
         if select is None:
             raise ValueError("perceive with a detector needs select (which detections are"
                              " objects)")
-        found = [Found(d, masked_points(depth, K, d.mask)) for d in detector.detect(rgb, depth)]
+        detections = detector.detect(rgb, depth)
+        if propose:
+            from perception.estimation.proposals import unclaimed_objects
+
+            proposed = unclaimed_objects(rgb, depth, K, [d.mask for d in detections
+                                                         if d.score >= propose_over],
+                                         detector if hasattr(detector, "name_masks") else None)
+            detections = detections + [d for d in proposed if d.category]  # named ones only
+        found = [Found(d, masked_points(depth, K, d.mask)) for d in detections]
         chosen, claiming = select(found)
         keys = list(chosen)
         raw = [found[chosen[k]].detection for k in keys]
@@ -114,8 +127,7 @@ def perceive(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray, estimator=None, 
         objects = {k: SeenObject(d, d.mask, d.mask, masked_points(depth, K, d.mask))
                    for k, d in (masks or {}).items()}
     if estimator is not None and objects:
-        estimates = estimator.estimate(rgb, depth, K, [Detection(o.pose_mask, o.detection
-                                                                 .category, o.detection.score)
+        estimates = estimator.estimate(rgb, depth, K, [replace(o.detection, mask=o.pose_mask)
                                                        for o in objects.values()])
         for obj, estimate in zip(objects.values(), estimates, strict=True):
             obj.estimate = estimate

@@ -13,6 +13,7 @@ from grasping.episode import Episode
 from grasping.perceive import OracleEstimator
 from grasping.planner import plan
 from grasping.report import PickResult
+from perception.estimation.registry import load_estimator
 from sim.world import World, WorldConfig
 from tests.grasping.shapes import cylinder_points
 
@@ -119,6 +120,30 @@ def test_a_detector_that_finds_no_object_ends_the_round_with_the_reason(detector
     assert [r.reason for r in results] == ["nothing_detected"] * 2
     assert results[0].perception["masks"] == "detector"
     assert [r["reason"] for r in results[0].perception["rejected"]] == rejected
+
+
+class NamingButBlindDetector(BlindDetector):
+    """Finds nothing, but names what it is shown: the shipped crop classifier."""
+
+    def __init__(self):
+        from perception.detector.instances import InstanceDetector
+
+        self.shipped = InstanceDetector.from_checkpoint(None)
+
+    def name_masks(self, rgb, depth, masks):
+        return self.shipped.name_masks(rgb, depth, masks)
+
+
+@pytest.mark.slow
+def test_an_object_the_detector_missed_is_proposed_from_the_depth_and_picked():
+    world = World.from_layout(0, 1, categories=("can",), config=WorldConfig(look_seed=0))
+    episode = Episode(world, load_estimator("inkl-pose"), seed=0,
+                      detector=NamingButBlindDetector())
+    cleared = episode.clear()
+    episode.close()
+    assert cleared.stopped == "table clear" and cleared.removed == 1
+    # The can, and what else stands unclaimed (the arm's base): set aside as off the table.
+    assert cleared.attempts[0].perception["proposed_from_depth"] >= 1
 
 
 def test_objects_the_detector_missed_are_left_for_the_planner_to_keep_clear_of():
