@@ -5,7 +5,7 @@ from __future__ import annotations
 import glob
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated
 
@@ -30,7 +30,8 @@ class Train(ParallelFlags):
     val.csv, tensorboard/, training.png."""
     recipe: Path = SHIPPED_RECIPE
     """Recipe file: stages, their data (rendered from seeds where missing), settings and
-    starting weights. Unused with --data."""
+    starting weights; --device, --precision and --threads apply to its stages. Unused with
+    --data."""
     data_root: Path = Path("data")
     """Where a recipe's gen-data folders live (rendered there when missing)."""
     data: tuple[Path, ...] = ()
@@ -41,6 +42,9 @@ class Train(ParallelFlags):
     """By hand: gen-data folder(s) of the val split, scored at every low point."""
     init: Path | None = None
     """By hand: start a new run from this checkpoint's weights; the optimizer starts afresh."""
+    minutes: float | None = None
+    """Stop this invocation after this many wall minutes, saving a state to resume from (a
+    lent machine's time slot); the run's own limits are its --max-steps and --hours."""
     train: Annotated[TrainConfig, tyro.conf.arg(name="")] = field(default_factory=TrainConfig)
     loss: Annotated[LossConfig, tyro.conf.arg(name="")] = field(
         default_factory=lambda: LossConfig(w_sep=0.01, chamfer="squared"))
@@ -66,7 +70,7 @@ class Train(ParallelFlags):
                             f" {len(self.data)} --data folders; give one per folder")
         last = train(self.train, list(self.data), self.out, list(self.val) or None,
                      loss_config=self.loss, command=command, init=self.init,
-                     weights=list(self.weights) or None)
+                     weights=list(self.weights) or None, wall_minutes=self.minutes)
         print(f"checkpoint: {last}  (curves: {self.out / 'training.png'})")
 
     def _recipe(self, command: str) -> None:
@@ -78,8 +82,12 @@ class Train(ParallelFlags):
                             " torchrun (or train by hand with --data under torchrun)")
 
         def train_stage(stage, data, val, run, init):
-            return train(stage.train, data, run, val or None, loss_config=stage.loss,
-                         command=command, init=init, weights=stage_weights(stage))
+            # Where and how it runs is this machine's: --device, --precision, --threads.
+            config = replace(stage.train, device=self.train.device,
+                             precision=self.train.precision, threads=self.train.threads)
+            return train(config, data, run, val or None, loss_config=stage.loss,
+                         command=command, init=init, weights=stage_weights(stage),
+                         wall_minutes=self.minutes)
 
         run_stages(load_recipe(self.recipe, "pose"), self.out, self.data_root,
                    self.parallelism(), train_stage, _finished)

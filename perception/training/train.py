@@ -142,12 +142,14 @@ def _start_model(config: TrainConfig, out: Path, init, model_config, group: Proc
 def train(config: TrainConfig, data: str | Path | list, out: str | Path,
           val: str | Path | list | None = None, model_config: ModelConfig | None = None,
           loss_config: LossConfig = LossConfig(), progress: bool = True, command: str = "",
-          init: str | Path | None = None, weights: list[float] | None = None) -> Path:
+          init: str | Path | None = None, weights: list[float] | None = None,
+          wall_minutes: float | None = None) -> Path:
     """Trains (or resumes) a run in ``out``; returns the folder of the last checkpoint.
 
     A new run starts from ``init``'s weights when given (fine-tuning: the optimizer and
     the schedule start afresh); a run that exists in ``out`` resumes and ignores it.
-    ``weights``: each data folder's share of the draws (`ShardPool`).
+    ``weights``: each data folder's share of the draws (`ShardPool`); ``wall_minutes``:
+    this call stops after so long, wherever the schedule is, with a state to resume from.
     """
     torch.set_num_threads(config.threads)
     device = resolve_device(config.device)
@@ -236,6 +238,8 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
     def done() -> bool:
         if config.max_steps is not None and step >= config.max_steps:
             return True
+        if wall_minutes is not None and time.perf_counter() - wall0 > 60 * wall_minutes:
+            return True
         return config.hours is not None and elapsed >= config.hours * 3600.0 \
             and step % config.cycle == 0
 
@@ -288,9 +292,12 @@ def train(config: TrainConfig, data: str | Path | list, out: str | Path,
     hashes = None
     if reason == "finished":  # all ranks are here together; an interrupt may stop them apart
         hashes = group.gather_strings(weights_sha256(model))
+        if not (config.max_steps is not None and step >= config.max_steps) and not (
+                config.hours is not None and elapsed >= config.hours * 3600.0):
+            reason = "paused"  # its wall minutes are up: the run goes on elsewhere
     save(reason, hashes)
     log.close()
-    group.close(together=reason == "finished")
+    group.close(together=reason != "interrupted")
     return out / "last"
 
 

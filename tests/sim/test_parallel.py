@@ -58,8 +58,16 @@ def test_bad_flags_are_one_line_errors(monkeypatch):
 
     monkeypatch.setattr(builtins, "__import__", no_ray)
     with pytest.raises(ParallelError, match="need Ray"):
-        Parallelism(workers=2)
+        Parallelism(ray_address="127.0.0.1:6379")
     assert run_tasks(pow, [(2, 3)], Parallelism(), progress=False).results == [8]
+
+
+def test_without_ray_local_workers_are_a_process_pool_with_the_same_results(monkeypatch):
+    monkeypatch.setenv("INKL_GRASP_NO_RAY", "1")
+    pool = Parallelism(workers=2)
+    assert not pool.uses_ray
+    run = run_tasks(pow, [(2, k) for k in range(6)], pool, progress=False)
+    assert run.results == [2 ** k for k in range(6)] and run.retries == 0
 
 
 @pytest.mark.slow
