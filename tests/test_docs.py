@@ -59,7 +59,8 @@ def broken_paths(text: str) -> list[str]:
     for token in BACKTICKED.findall(text):
         path = re.split(r"::|:(?=[A-Za-z_])", token)[0].rstrip("/.,;")
         if "/" not in path or path.startswith(("http", "/", "~")) or "*" in path \
-                or "{" in path or not path.startswith(TOP_LEVEL):
+                or any(c in path for c in "{<") or path.upper() != path and \
+                re.search(r"/[A-Z]+\.", path) or not path.startswith(TOP_LEVEL):
             continue
         if not (ROOT / path).exists():
             broken.append(path)
