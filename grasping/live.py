@@ -20,6 +20,7 @@ from __future__ import annotations
 import queue
 import threading
 import time
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,8 +34,15 @@ from scenes.instance import parse_categories
 from scenes.layout import LAYOUTS, MAX_OBJECTS
 from sim.preview import colourise_depth, colourise_instances, draw_labelled_masks
 from sim.sensor import SensorModel
-from sim.viewer import GT_COLOR, PRED_COLOR, SceneView, nocs_error_colours
+from sim.viewer import GRASP_COLOR, GT_COLOR, PRED_COLOR, SceneView, nocs_error_colours
 from sim.world import World, WorldConfig
+
+REFUSAL_COLOURS = {"too_wide": (230, 60, 60), "table": (140, 90, 40),
+                   "neighbour": (255, 160, 0), "target": (255, 230, 0),
+                   "nothing_in_sweep": (150, 150, 150), "off_centre": (200, 120, 255),
+                   "approach_from_below": (90, 200, 255), "repeats_a_failure": (60, 60, 60)}
+"""The colour of a refused candidate in the viewer, by the filter that refused it
+(`grasping.planner.REFUSALS`)."""
 
 ESTIMATORS = ("inkl-pose", "inkl-pose-network", "oracle", "geometric")
 MASK_SOURCES = ("detector", "renderer")
@@ -243,6 +251,11 @@ class LiveApp:
         self.counters["succeeded"] += cleared.removed
         self.set_status(f"cleared {cleared.removed} of {len(self.world.objects)}"
                         f" ({cleared.stopped})")
+        left = [self.episode.last_beliefs[o["object_id"]] for o in cleared.left
+                if o["object_id"] in self.episode.last_beliefs]
+        if cleared.stopped == "no grasp found" and left:  # why not: the first one's candidates
+            self._show_plan(left[0], self.episode.neighbours(self.episode.last_beliefs,
+                                                             left[0]), None)
 
     # -- drawing ------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -307,13 +320,22 @@ class LiveApp:
         self._show_perception()
         from grasping.controller import home_tcp_pose
 
-        candidates = candidate_grasps(target, others, home_tcp_pose(self.world))[:12]
+        refused: list = []
+        candidates = candidate_grasps(target, others, home_tcp_pose(self.world),
+                                      refused_poses=refused)[:12]
         poses = [g.T_world_tcp for g in candidates]
+        colours = [GRASP_COLOR] * len(poses)
         chosen = None
         if grasp is not None:
             poses.append(grasp.T_world_tcp)
+            colours.append(GRASP_COLOR)
             chosen = len(poses) - 1
-        self.view.show_grasps("grasps", poses, chosen)
+        else:  # nothing to try: the candidates as the filter that refused each one colours it
+            poses += [pose for pose, _ in refused]
+            colours += [REFUSAL_COLOURS.get(why, GRASP_COLOR) for _, why in refused]
+            self.set_status(f"{target.category}: no grasp; refused: " + ", ".join(
+                f"{why} {n}" for why, n in Counter(why for _, why in refused).most_common()))
+        self.view.show_grasps("grasps", poses, chosen, colours)
 
     def url(self) -> str:
         return f"http://{self.config.host}:{self.server.get_port()}"

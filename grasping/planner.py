@@ -171,13 +171,15 @@ def _wrist_turn(T_world_tcp: np.ndarray, T_home: np.ndarray) -> float:
 
 def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: np.ndarray,
                      config: PlannerConfig = PlannerConfig(), confident_only: bool = False,
-                     shallow: bool = True, refused: Counter | None = None) -> list[Grasp]:
+                     shallow: bool = True, refused: Counter | None = None,
+                     refused_poses: list | None = None) -> list[Grasp]:
     """World grasps of ``target`` that pass the geometric filters (1-3), best first: the
     category's canonical grasps posed by the estimate, and top-down grasps over the seen
     top (`grasping.seen_grasps`), ranked below them; ``confident_only``: none placed by a
     pose the scene did not confirm (`is_confident`), which are then not even posed;
     ``shallow``: the seen-top grasps at their shallow depth too, where the category allows;
-    ``refused``: counts each refused candidate under its `REFUSALS` reason."""
+    ``refused``: counts each refused candidate under its `REFUSALS` reason;
+    ``refused_poses``: gets each posed candidate refused, as (world TCP pose, reason)."""
     refused = Counter() if refused is None else refused
     T, kept = upright_frame(target)
     points = None
@@ -209,14 +211,17 @@ def candidate_grasps(target: ObjectBelief, others: list[ObjectBelief], T_home: n
     out = []
     for name, pose, feature_width, prior in poses:
         if _repeats_a_failure(pose, target.failed_grasps):
-            refused["repeats_a_failure"] += 1
-            continue
-        grasp, why = _filtered(name, pose, feature_width, prior, target, others, T_home,
-                               config, seen_required=points is not None)
+            why = "repeats_a_failure"
+            grasp = None
+        else:
+            grasp, why = _filtered(name, pose, feature_width, prior, target, others, T_home,
+                                   config, seen_required=points is not None)
         if grasp is not None:
             out.append(grasp)
-        else:
-            refused[why] += 1
+            continue
+        refused[why] += 1
+        if refused_poses is not None:
+            refused_poses.append((pose, why))
     return sorted(out, key=lambda gr: -gr.score)
 
 

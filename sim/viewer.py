@@ -96,12 +96,15 @@ class SceneView:
         self.server.scene.add_line_segments(f"/overlays/{name}", points=segments.astype(
             np.float32), colors=colour, thickness=0.002)
 
-    def show_grasps(self, name: str, poses: list[np.ndarray], chosen: int | None = None) -> None:
-        """Gripper glyphs at TCP poses (4, 4); the chosen one highlighted."""
+    def show_grasps(self, name: str, poses: list[np.ndarray], chosen: int | None = None,
+                    colours: list[tuple[int, int, int]] | None = None) -> None:
+        """Gripper glyphs at TCP poses (4, 4); the chosen one highlighted; ``colours`` (one
+        per pose) in place of the candidates' one colour."""
         self.clear(name)
         for k, T in enumerate(poses):
             seg = _GRIPPER @ T[:3, :3].T + T[:3, 3]
-            colour = CHOSEN_COLOR if k == chosen else GRASP_COLOR
+            colour = CHOSEN_COLOR if k == chosen else (
+                colours[k] if colours is not None else GRASP_COLOR)
             self.server.scene.add_line_segments(
                 f"/overlays/{name}/{k}", points=seg.astype(np.float32), colors=colour,
                 thickness=0.004 if k == chosen else 0.0015)

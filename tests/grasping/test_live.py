@@ -57,3 +57,22 @@ def test_bad_gui_values_show_their_reason_and_keep_serving(app, objects, categor
     assert message in app.status.content
     assert app.worker.is_alive()
     app.objects_in.value, app.categories_in.value = 2, ""
+
+
+def test_an_object_without_a_grasp_shows_its_candidates_coloured_by_why(app):
+    import numpy as np
+
+    from grasping.belief import ObjectBelief
+    from grasping.live import REFUSAL_COLOURS
+
+    T = np.eye(4)
+    T[:3, 3] = [0.5, 0.0, 0.06]
+    drum = ObjectBelief(7, "can", T, np.array([0.13, 0.12, 0.13]))  # wider than the hand
+    _run(app, "perceive")
+    shown = {}
+    app.view.show_grasps = lambda name, poses, chosen=None, colours=None: shown.update(
+        poses=poses, chosen=chosen, colours=colours)
+    app._show_plan(drum, [], None)
+    assert shown["chosen"] is None and len(shown["poses"]) == 32
+    assert set(shown["colours"]) == {REFUSAL_COLOURS["too_wide"]}
+    assert "no grasp; refused: too_wide 32" in app.status.content
