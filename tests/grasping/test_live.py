@@ -66,6 +66,7 @@ def test_an_object_without_a_grasp_shows_its_candidates_coloured_by_why(app):
     from grasping.live import REFUSAL_COLOURS
 
     T = np.eye(4)
+    T[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # canonical y up: standing
     T[:3, 3] = [0.5, 0.0, 0.06]
     drum = ObjectBelief(7, "can", T, np.array([0.13, 0.12, 0.13]))  # wider than the hand
     _run(app, "perceive")
