@@ -101,14 +101,15 @@ def build_scene(seed: int, n_objects: int, split: str, layout: str, config):
 
 def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects: int = 6,
                 sensor: bool = True, textures: bool = True, layout: str = "spread",
-                viewpoint=None):
+                viewpoint=None, foreign_share: float = 0.0):
     """Yields (frame index, world, rendered view) for each frame of ``frames``.
 
     Frames are grouped by ``views_per_scene``: a scene is built (its look:
     table and floor materials, lights, a table tint) at the first frame of
     each group and seen from a viewpoint per frame (``viewpoint(rng)`` -> T_world_cam,
-    default `sim.camera.random_viewpoint`), through the sensor models when ``sensor``.
-    Everything follows from the frame indices.
+    default `sim.camera.random_viewpoint`), through the sensor models when ``sensor``;
+    ``foreign_share`` of its objects wear looks unlike the procedural textures
+    (`sim.world.WorldConfig.foreign_share`). Everything follows from the frame indices.
     """
     import os
 
@@ -127,7 +128,8 @@ def iter_frames(split: str, frames: range, views_per_scene: int = 4, max_objects
         seed = frame_seed(split, frame)
         # Only "mix" draws its layout from rng: single-layout data keeps its frames.
         world = build_scene(seed, n_objects, split, scene_layout(layout, rng),
-                       WorldConfig(textures=textures, look_seed=seed))
+                            WorldConfig(textures=textures, look_seed=seed,
+                                        foreign_share=foreign_share))
         world.randomize_appearance(rng)
         with FrameRenderer(world) as renderer:
             for _ in range(min(views_per_scene, frames.stop - frame)):

@@ -72,6 +72,10 @@ class WorldConfig:
     fixed lights, the world before textures)."""
     look_seed: int = 0
     """Seed of the table and floor materials and the lights (`scenes.looks`)."""
+    foreign_share: float = 0.0
+    """Share of the procedural objects that wear a look unlike their category's textures
+    (`scenes.foreign_looks`: labels, photo-like prints, logos), drawn per object from the
+    look seed: detector training frames for objects the project's textures do not cover."""
     camera: CameraConfig = CameraConfig()
     gripper: GripperConfig = GripperConfig()
 
@@ -111,6 +115,20 @@ def placement_pose(placement: Placement, instance: ObjectInstance, table_z: floa
     return pose
 
 
+def foreign_instances(instances: list, config: WorldConfig) -> list:
+    """``instances``, each with probability ``config.foreign_share`` in a foreign look (its
+    style and images drawn from the look seed and its place in the list)."""
+    from scenes.foreign_looks import STYLES, foreign_dress
+
+    out = []
+    for k, inst in enumerate(instances):
+        rng = np.random.default_rng([config.look_seed % (1 << 32), k, 0xF0E1])
+        if rng.random() < config.foreign_share:
+            inst = foreign_dress(inst, str(rng.choice(STYLES)), rng)
+        out.append(inst)
+    return out
+
+
 def _wxyz(matrix: np.ndarray) -> list[float]:
     x, y, z, w = Rotation.from_matrix(matrix).as_quat()
     return [w, x, y, z]
@@ -144,6 +162,8 @@ class World:
         """
         if instances is None:
             instances = [make_instance(p.category, p.instance_seed) for p in placements]
+            if config.foreign_share > 0:
+                instances = foreign_instances(instances, config)
         spec = cls._spec(placements, instances, config)
         model = spec.compile()
         data = mujoco.MjData(model)

@@ -63,6 +63,9 @@ class DetectorDataConfig:
     first_frame: int = 0
     """Index of the first frame: a folder that adds to another starts past its last frame, so
     that its scenes (seeded by frame index) are new ones."""
+    foreign_share: float = 0.0
+    """Share of the objects in looks unlike the procedural textures (labels, photo-like
+    prints, logos: `scenes.foreign_looks`)."""
 
 
 def detector_viewpoint(rng: np.random.Generator) -> np.ndarray:
@@ -85,8 +88,9 @@ def generate_detector_frames(config: DetectorDataConfig, out: str | Path, progre
                              parallelism: Parallelism = Parallelism()) -> list[Path]:
     """Renders ``config.frames`` frames into shards under ``out``, skipping complete ones."""
     meta = {"format": FORMAT, **asdict(config)}
-    if config.first_frame == 0:
-        del meta["first_frame"]  # folders written before the option began at frame 0
+    for option in ("first_frame", "foreign_share"):  # folders written before these options
+        if not meta[option]:
+            del meta[option]
     out = open_data_folder(out, meta)
     paths = [shard_path(out, k) for k in range(-(-config.frames // config.frames_per_shard))]
     render_missing_shards(render_detector_shard, config, out, paths, _complete,
@@ -104,7 +108,8 @@ def render_detector_shard(config: DetectorDataConfig, out: str, k: int) -> int:
     for frame, world, view in iter_frames(config.split, frames,
                                           config.views_per_scene, config.max_objects,
                                           config.depth_noise, config.textures, config.layout,
-                                          viewpoint=detector_viewpoint):
+                                          viewpoint=detector_viewpoint,
+                                          foreign_share=config.foreign_share):
         rgb, depth = downsample(view.rgb, view.depth)
         instances = view.instances[::2, ::2]
         semantic = np.zeros(instances.shape, np.uint8)

@@ -4,7 +4,7 @@ import pytest
 
 from scenes.layout import Placement, sample_layout
 from sim.robot import GRIPPER_ACTUATOR, TCP_OFFSET_M, finger_gap
-from sim.world import World
+from sim.world import World, WorldConfig
 
 
 @pytest.fixture(scope="module")
@@ -77,3 +77,16 @@ def test_gripper_holds_half_a_kilogram():
     drift = np.linalg.norm(data.xpos[can.body_id] - tcp.xpos)
     assert drift < 0.01
     assert finger_gap(model, data) == pytest.approx(can.instance.size[0], abs=0.004)
+
+
+def test_a_share_of_objects_wears_foreign_looks_drawn_from_the_look_seed():
+    placements = sample_layout(0, 4)
+    plain = World.build(placements, WorldConfig(robot=False, look_seed=3))
+    foreign = World.build(placements, WorldConfig(robot=False, look_seed=3, foreign_share=1.0))
+    again = World.build(placements, WorldConfig(robot=False, look_seed=3, foreign_share=1.0))
+    for a, b, c in zip(plain.objects, foreign.objects, again.objects, strict=True):
+        assert not np.array_equal(a.instance.parts[0].texture.image,
+                                  b.instance.parts[0].texture.image)
+        assert np.array_equal(b.instance.parts[0].texture.image,
+                              c.instance.parts[0].texture.image)
+        assert np.allclose(a.instance.size, b.instance.size)  # the shapes stay

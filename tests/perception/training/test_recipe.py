@@ -98,3 +98,13 @@ def test_the_shipped_recipes_load():
     packed_and_piles = sum(w for w, layout in zip(shares, layouts, strict=True)
                            if layout in ("packed", "pile"))
     assert packed_and_piles / sum(shares) >= 0.5
+
+
+def test_the_detector_and_classifier_recipes_load():
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parents[3] / "perception" / "recipes"
+    assert len(load_recipe(folder / "detector.toml", "detector").stages) == 6
+    assert len(load_recipe(folder / "category.toml", "category").stages) == 2
+    foreign = load_recipe(folder / "detector_foreign.toml", "detector")
+    assert foreign.stages[0].data[0].gen.foreign_share > 0
