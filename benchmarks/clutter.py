@@ -42,6 +42,7 @@ from benchmarks.flags import (  # noqa: E402
     world_and_parallelism,
 )
 from benchmarks.record import Record  # noqa: E402
+from grasping.diagnosis import where_it_went_wrong  # noqa: E402
 from scenes.files import atomic_write_text  # noqa: E402
 from sim.commands.scene import WorldFlags  # noqa: E402
 from sim.parallel import run_tasks  # noqa: E402
@@ -261,6 +262,11 @@ def report(results: dict, unbuilt: dict) -> None:
     print("\nFailed attempts by reason:")
     for key, counter in reasons.items():
         print(f"- {key[0]} {key[1]}, {key[2]}: {dict(counter) or 'none'}")
+    print("\nFailed attempts by where they went wrong first (`grasping.diagnosis`):")
+    for key, rounds in results.items():
+        wrong = Counter(where_it_went_wrong(a.diagnosis) or "nothing seen"
+                        for _, r in rounds for a in r.attempts if not a.success)
+        print(f"- {key[0]} {key[1]}, {key[2]}: {dict(wrong.most_common()) or 'none'}")
     print("\nLeft on the table when the rounds stopped:")
     for key, seed_rounds in results.items():
         print(f"- {key[0]} {key[1]}, {key[2]}: {left_summary([r for _, r in seed_rounds])}")

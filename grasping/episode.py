@@ -40,6 +40,7 @@ import numpy as np
 from grasping.belief import ObjectBelief, pick_order
 from grasping.categories import grasps_of
 from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
+from grasping.diagnosis import AttemptWatch
 from grasping.perceive import perceive_frame
 from grasping.planner import Grasp, PlannerConfig, plan
 from grasping.report import ClearingRound, PickResult
@@ -348,24 +349,35 @@ class Episode:
         others_before = {o.id: self.world.T_world_obj(o)[:3, 3].copy()
                          for o in self.world.objects if o.id != obj.id and o.id not in self.parked}
         ctl.sync()
+        diagnosis = AttemptWatch(self.world, obj, self.parked)
+
+        def in_phase(phase: str):
+            def tick():
+                diagnosis.sample(phase)
+                self._tick()
+            return tick
+
         open_command = grasp.opening / 2  # the actuator commands one finger's opening
         (above, transit_s), (pregrasp, pregrasp_s), (at, approach_s) = self.approach_path(grasp)
-        ctl.move(above, transit_s, open_command, settle=0.0, on_tick=self._tick)
-        ctl.move(pregrasp, pregrasp_s, open_command, on_tick=self._tick)
-        ctl.move(at, approach_s, open_command, settle=0.2, on_tick=self._tick)
-        ctl.close_gripper(grasp.T_world_tcp, start=open_command, on_tick=self._tick)
+        ctl.move(above, transit_s, open_command, settle=0.0, on_tick=in_phase("transit"))
+        ctl.move(pregrasp, pregrasp_s, open_command, on_tick=in_phase("pregrasp"))
+        ctl.move(at, approach_s, open_command, settle=0.2, on_tick=in_phase("approach"))
+        ctl.close_gripper(grasp.T_world_tcp, start=open_command, on_tick=in_phase("close"))
         closed = float(self.world.model.actuator(ctl.gripper_actuator).ctrlrange[0])
         monitor = HoldMonitor(self.world, obj, rest_height, cfg.success)
         dt = cfg.controller.control_dt
 
-        def watch():
-            monitor.sample(dt)
-            self._tick()
+        def watch(phase: str):
+            def tick():
+                monitor.sample(dt)
+                diagnosis.sample(phase)
+                self._tick()
+            return tick
 
         lifted = grasp.T_world_tcp.copy()
         lifted[2, 3] += cfg.lift_m
-        ctl.move(lifted, cfg.lift_s, closed, settle=0.0, on_tick=watch)
-        ctl.hold(lifted, cfg.hold_s, closed, on_tick=watch)
+        ctl.move(lifted, cfg.lift_s, closed, settle=0.0, on_tick=watch("lift"))
+        ctl.hold(lifted, cfg.hold_s, closed, on_tick=watch("hold"))
         success, reason, clean = monitor.verdict()
         knocked = [i for i, p in others_before.items()
                    if np.linalg.norm(self.world.T_world_obj(self.world.objects[i])[:3, 3] - p)
@@ -373,8 +385,10 @@ class Episode:
         if not success and knocked:
             reason = "collision"
         grasp_json = grasp.to_json()
+        summary = diagnosis.summary()
         self._finish(obj, success)
-        return PickResult(obj.id, obj.category, success, reason, clean, grasp=grasp_json)
+        return PickResult(obj.id, obj.category, success, reason, clean, grasp=grasp_json,
+                          diagnosis=summary)
 
     def _finish(self, obj, success: bool) -> None:
         """Parks a picked object beside the table, opens the hand and goes home."""

@@ -20,12 +20,14 @@ class PickResult:
     perception: dict | None = None
     """Where the masks came from and, with the detector, how many it found and which it
     set aside (`grasping.detections.Rejected`)."""
+    diagnosis: dict | None = None
+    """What the hand met first in each phase and what moved (`grasping.diagnosis`)."""
 
     def to_json(self) -> dict:
         return {"object_id": self.object_id, "category": self.category,
                 "success": self.success, "reason": self.reason, "clean": self.clean,
                 "estimate": self.estimate, "grasp": self.grasp, "wall_s": self.wall_s,
-                "perception": self.perception}
+                "perception": self.perception, "diagnosis": self.diagnosis}
 
 
 @dataclass
