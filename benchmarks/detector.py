@@ -115,6 +115,8 @@ def main() -> None:
 
 def run(args, detector, record) -> None:
     """Measures every row and prints the tables (figures: each row's AP50 and category %)."""
+    from perception.pose.checkpoint import shown_path
+
     rows, stats = {}, []
     for layout, n in parse_rows(args.rows, "benchmarks.detector"):
         summary, times = measure(layout, n, args.frames, detector, split=args.split)
@@ -132,7 +134,7 @@ def run(args, detector, record) -> None:
     passes = "one pass" if args.no_mirror else "averaged with the mirror image"
     if detector.classifier is not None:
         passes += f", the crop classifier (votes' weight {detector.classifier[1]:g})"
-    print(f"# Detector benchmark ({detector.checkpoint}, {passes}; {args.split} split, textured,"
+    print(f"# Detector benchmark ({shown_path(detector.checkpoint)}, {passes}; {args.split} split, textured,"
           f" sensor noise, 640x480, {args.threads} threads)\n")
     print(table(rows))
     print()

@@ -41,12 +41,14 @@ def main() -> None:
     parallelism = parallelism_of(args, "benchmarks.pose")
     from perception.estimation.evaluate import evaluate, report
     from perception.estimation.registry import EstimatorSpec
+    from perception.pose.checkpoint import shown_path
 
     spec = EstimatorSpec("inkl-pose", args.checkpoint)
     estimator = spec.load()
     record = Record("pose", args.record)
     with record:
-        print(f"# Pose accuracy ({estimator.checkpoint}; test split, textured, sensor noise)")
+        print(f"# Pose accuracy ({shown_path(estimator.checkpoint)}; test split, textured,"
+              " sensor noise)")
         for layout, n, frames in rows:
             summary = evaluate(spec if not parallelism.serial else estimator, frames, "test",
                                layout=layout, max_objects=n, parallelism=parallelism,

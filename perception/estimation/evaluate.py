@@ -23,6 +23,7 @@ import numpy as np
 from perception.estimation.registry import EstimatorSpec
 from perception.metrics.mask_ap import match_masks
 from perception.metrics.nocs import evaluate_object, markdown_table, summarise
+from perception.pose.checkpoint import shown_path
 from perception.types import Detection
 from sim.parallel import Parallelism, run_tasks
 
@@ -226,7 +227,8 @@ def report(summary: dict, checkpoint: str | Path | None) -> str:
                        f"{world.get('layout', 'spread')} scenes"])
     return "\n\n".join([
         f"World: {looks}; {summary['n_objects']} objects of the {summary['split']} split.",
-        markdown_table(summary, f"{summary['estimator']}{refined} ({checkpoint})"),
+        markdown_table(summary, f"{summary['estimator']}{refined}"
+                                f" ({shown_path(checkpoint)})"),
         *([markdown_table(network, "the network alone (same forward pass, before the table"
                                    " refinement)")] if network else []),
         markdown_table(summary["baseline"], "geometric baseline (same frames)"),
@@ -241,7 +243,8 @@ def _detector_tables(summary: dict) -> list[str]:
     det = summary.get("detector")
     if det is None:
         return []
-    tables = [f"With the learned detector ({det['checkpoint']}, {det['ms_per_frame']:.0f} ms a"
+    tables = [f"With the learned detector ({shown_path(det['checkpoint'])},"
+              f" {det['ms_per_frame']:.0f} ms a"
               " frame) on the same frames:"]
     for name, label in (("model", summary["estimator"]), ("network", "the network alone")):
         if f"{name}_map" not in det:

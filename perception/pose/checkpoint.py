@@ -108,3 +108,15 @@ def load_checkpoint(folder: str | Path) -> tuple[INKLPose, dict]:
     model.load_state_dict(state)
     model.eval()
     return model, meta
+
+
+def shown_path(path) -> str:
+    """``path`` as a report shows it: relative to the repository where it lies inside it (a
+    report names no folder of the machine it was made on), else as given."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    try:
+        return str(Path(path).resolve().relative_to(root))
+    except ValueError:
+        return str(path)
