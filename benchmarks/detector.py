@@ -134,8 +134,8 @@ def run(args, detector, record) -> None:
     passes = "one pass" if args.no_mirror else "averaged with the mirror image"
     if detector.classifier is not None:
         passes += f", the crop classifier (votes' weight {detector.classifier[1]:g})"
-    print(f"# Detector benchmark ({shown_path(detector.checkpoint)}, {passes}; {args.split} split, textured,"
-          f" sensor noise, 640x480, {args.threads} threads)\n")
+    print(f"# Detector benchmark ({shown_path(detector.checkpoint)}, {passes}; {args.split}"
+          f" split, textured, sensor noise, 640x480, {args.threads} threads)\n")
     print(table(rows))
     print()
     print("\n".join(stats))
