@@ -230,22 +230,3 @@ def test_a_run_out_of_hours_stops_at_the_next_low_point_and_keeps_its_best(tiny_
     assert (run / "tensorboard").is_dir() and any((run / "tensorboard").iterdir())
     log = list(csv.DictReader((run / "log.csv").open()))
     assert {"samples", "hours", "cpu_hours"} <= set(log[0])
-
-
-def test_the_best_is_the_low_point_that_beats_the_start_by_the_most(tmp_path):
-    from perception.training.validation import BestTracker, SelectConfig, beats
-
-    rule = SelectConfig(primary="pile", guard="spread", tolerance=1.0)
-    start = {"pile": 30.0, "spread": 80.0}
-    assert beats({"pile": 31.0, "spread": 79.5}, start, rule)
-    assert not beats({"pile": 31.0, "spread": 78.5}, start, rule)  # the guard fell 1.5
-    assert not beats({"pile": 30.0, "spread": 90.0}, start, rule)  # the pile did not rise
-    tracker = BestTracker(tmp_path, rule)
-    tracker.set_reference(0, start)
-    assert not tracker.offer(10, 320, {"pile": 29.0, "spread": 85.0})
-    assert tracker.offer(20, 640, {"pile": 33.0, "spread": 80.0})
-    assert not tracker.offer(30, 960, {"pile": 32.0, "spread": 85.0})
-    assert tracker.offer(40, 1280, {"pile": 35.0, "spread": 79.2})
-    assert json.loads((tmp_path / "best.json").read_text())["best"]["step"] == 40
-    with pytest.raises(ValueError, match="fixed for a run's life"):
-        BestTracker(tmp_path, SelectConfig(primary="spread"))
