@@ -25,7 +25,11 @@ Two ways through a scene:
   object a grasp already failed on, or by a pose the scene did not confirm
   (`ObjectBelief.pose_trusted`), are not tried (what trying them gave:
   docs/decisions/clearing-round-retries.md). Reports GSR (successes /
-  attempts) and DR (objects removed / objects).
+  attempts) and DR (objects removed / objects);
+- `Episode.clear` with ``moves``: the same, with pushes (`grasping.pushes`)
+  where no object has a grasp or two grasps in a row failed, each push one
+  action of the same budget; GSR stays over grasps, and the pushes are
+  reported beside it.
 """
 
 from __future__ import annotations
@@ -43,7 +47,8 @@ from grasping.controller import ArmController, ControllerConfig, home_tcp_pose
 from grasping.diagnosis import AttemptWatch
 from grasping.perceive import perceive_frame
 from grasping.planner import Grasp, PlannerConfig, plan
-from grasping.report import ClearingRound, PickResult
+from grasping.pushes import Push, PushConfig, plan_push
+from grasping.report import ClearingRound, PickResult, PushResult
 from grasping.success import HoldMonitor, SuccessConfig, com_height
 from perception.types import Detection
 from sim.render import Frame, FrameRenderer
@@ -51,6 +56,9 @@ from sim.robot import MAX_FINGER_OPENING_M
 from sim.sensor import SensorModel
 from sim.world import FLOOR_Z, World
 
+RESEATED_M = 0.02
+"""A pushed object that moved this far (m) is seen afresh: the grasps that failed on it,
+placed where it was, no longer count against its pose."""
 UNCLAIMED_ID = -1
 """Object id of the unclaimed points among a target's neighbours (no object has it)."""
 
@@ -74,6 +82,7 @@ class EpisodeConfig:
     """Frames per second of simulated time written to the video (0 = none)."""
     controller: ControllerConfig = ControllerConfig()
     planner: PlannerConfig = PlannerConfig()
+    pushes: PushConfig = PushConfig()
     success: SuccessConfig = SuccessConfig()
 
 
@@ -108,6 +117,8 @@ class Episode:
         self.last_grasp: Grasp | None = None
         self.last_refusals: dict[int, Counter] = {}
         """Per object, the candidate grasps each filter refused in the last `first_grasp`."""
+        self.last_push_refusals: dict[int, Counter] = {}
+        """Per object, the candidate pushes each check refused in the last push planned."""
 
     # -- hooks ----------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -209,47 +220,75 @@ class Episode:
                 ids.append(o.id)
         return ids
 
-    def clear(self, max_attempts: int | None = None) -> ClearingRound:
-        """One clearing round (VGN's protocol); see the module docstring."""
+    def clear(self, max_attempts: int | None = None, moves: bool = False) -> ClearingRound:
+        """One clearing round (VGN's protocol); see the module docstring. ``moves``: with
+        pushes (`grasping.pushes`): where no object left has a grasp, or after two failed
+        grasps in a row, the best push is made and the scene perceived again; a push is one
+        action of the round's budget (``max_attempts``, 2n + 2), and the round stops only
+        where neither a grasp nor a push is found."""
         n = len(self.world.objects)
         limit = max_attempts if max_attempts is not None else 2 * n + 2
         attempts: list[PickResult] = []
-        stopped, failed_last = "attempt limit", None
+        pushes: list[PushResult] = []
+        stopped, failed_last, push_first = "attempt limit", None, False
+        failures_in_a_row = 0  # failed grasps since the last success or push
         failed_grasps: dict[int, list[np.ndarray]] = {}  # by object: not planned again
-        while len(attempts) < limit:
+        while len(attempts) + len(pushes) < limit:
             left = set(self.on_table())
             if not left:
                 stopped = "table clear"
                 break
             start = time.perf_counter()
-            result = self._next_attempt(left, failed_grasps, failed_last)
-            if result is None and self.detector is not None:
-                # Before the round stops: what the depth shows and no detection claims may
-                # be an object the detector missed (a texture it never saw).
-                result = self._next_attempt(left, failed_grasps, failed_last, propose=True)
+            result = None
+            if not push_first:
+                result = self._next_attempt(left, failed_grasps, failed_last)
+                if result is None and self.detector is not None:
+                    # Before the round stops: what the depth shows and no detection claims
+                    # may be an object the detector missed (a texture it never saw).
+                    result = self._next_attempt(left, failed_grasps, failed_last, propose=True)
+            if result is None and moves:
+                pushed = self._push(left, push_first, set(failed_grasps))
+                if pushed is not None:
+                    pushed.wall_s = time.perf_counter() - start
+                    pushes.append(pushed)
+                    if pushed.moved_m > RESEATED_M:  # its failed grasps were placed elsewhere
+                        failed_grasps.pop(pushed.object_id, None)
+                    push_first, failures_in_a_row = False, 0
+                    continue
             if result is None:
-                unseen = self.detector is not None and not left & set(self.last_detections)
-                stopped = "nothing detected" if unseen else "no grasp found"
+                if push_first:
+                    stopped = "two failures in a row"
+                else:
+                    unseen = self.detector is not None and not left & set(self.last_detections)
+                    stopped = "nothing detected" if unseen else "no grasp found"
                 break
             result.wall_s = time.perf_counter() - start
             result.perception = self.last_perception
             attempts.append(result)
+            for p in pushes:
+                p.made_graspable |= p.object_id == result.object_id
             failed_last = None if result.success else result.object_id
             if not result.success and result.grasp is not None:
                 failed_grasps.setdefault(result.object_id, []).append(
                     np.asarray(result.grasp["T_world_tcp"]))
-            if len(attempts) >= 2 and not (attempts[-1].success or attempts[-2].success):
-                stopped = "two failures in a row"
-                break
+            failures_in_a_row = 0 if result.success else failures_in_a_row + 1
+            if failures_in_a_row >= 2:
+                if not moves:
+                    stopped = "two failures in a row"
+                    break
+                push_first = True  # the grasps left promise little: a push before the next
         # Why each object left had no grasp, by filter, where the round stopped on that.
         refusals = self.last_refusals if stopped == "no grasp found" else {}
+        push_refusals = self.last_push_refusals if moves and stopped == "no grasp found" else {}
         still_on_table = [{"object_id": i, "category": self.world.objects[i].category,
                            "seen": i in self.last_beliefs,
                            "failed": sum(a.object_id == i for a in attempts),
                            **({"refused": dict(refusals[i].most_common())}
-                              if i in refusals else {})}
+                              if i in refusals else {}),
+                           **({"pushes_refused": dict(push_refusals[i].most_common())}
+                              if push_refusals.get(i) else {})}
                           for i in self.on_table()]
-        return ClearingRound(self.seed, n, attempts, stopped, still_on_table)
+        return ClearingRound(self.seed, n, attempts, stopped, still_on_table, pushes, moves)
 
     def _next_attempt(self, left: set[int], failed_grasps: dict, failed_last: int | None,
                       propose: bool = False) -> PickResult | None:
@@ -320,16 +359,67 @@ class Episode:
         result.estimate = estimate
         return result
 
+    def _above(self, pose: np.ndarray) -> np.ndarray:
+        """``pose`` raised to transit height: `clearance_m` above the tallest object left."""
+        above = pose.copy()
+        tallest = max((self.world.T_world_obj(o)[2, 3] + np.linalg.norm(o.instance.size) / 2
+                       for o in self.world.objects if o.id not in self.parked), default=0.0)
+        above[2, 3] = max(above[2, 3], tallest + self.config.clearance_m)
+        return above
+
     def approach_path(self, grasp: Grasp) -> list[tuple[np.ndarray, float]]:
         """The TCP poses (4, 4) `execute` moves to before it closes, with each move's
         duration (s): above the pre-grasp at transit height, the pre-grasp, the grasp."""
         cfg = self.config
-        above = grasp.T_world_pregrasp.copy()
-        tallest = max((self.world.T_world_obj(o)[2, 3] + np.linalg.norm(o.instance.size) / 2
-                       for o in self.world.objects if o.id not in self.parked), default=0.0)
-        above[2, 3] = max(above[2, 3], tallest + cfg.clearance_m)
-        return [(above, cfg.transit_s), (grasp.T_world_pregrasp, cfg.pregrasp_s),
-                (grasp.T_world_tcp, cfg.approach_s)]
+        return [(self._above(grasp.T_world_pregrasp), cfg.transit_s),
+                (grasp.T_world_pregrasp, cfg.pregrasp_s), (grasp.T_world_tcp, cfg.approach_s)]
+
+    def push_path(self, push: Push) -> list[tuple[np.ndarray, float]]:
+        """The TCP poses (4, 4) `execute_push` moves through, with each move's duration (s):
+        above the start at transit height, the start, the end."""
+        cfg = self.config
+        travel = float(np.linalg.norm(push.T_world_end[:3, 3] - push.T_world_start[:3, 3]))
+        return [(self._above(push.T_world_start), cfg.transit_s),
+                (push.T_world_start, cfg.pregrasp_s),
+                (push.T_world_end, max(0.5, travel / cfg.pushes.speed_m_s))]
+
+    def push_path_followed(self, push: Push) -> bool:
+        """Whether the controller's IK would follow `push_path` (as `path_followed`)."""
+        error = self.controller.commanded_path_error(self.push_path(push))
+        return error <= self.config.planner.path_tolerance_m
+
+    def _push(self, left: set[int], perceive_first: bool, failed: set[int]
+              ) -> PushResult | None:
+        """Plans the best push of the objects ``left`` from the last perception (a new one
+        first where ``perceive_first``) and makes it; None when no push is found.
+        ``failed``: the objects a grasp failed on (`grasping.pushes.plan_push`)."""
+        if perceive_first:
+            self.perceive()
+        # An object whose grasps no neighbour blocked has none even alone: it may be tipped.
+        tippable = {i for i, why in self.last_refusals.items() if why and not why["neighbour"]}
+        self.last_push_refusals = {}
+        push = plan_push(self.last_beliefs, left, self.world, self.neighbours,
+                         self.config.pushes, path_check=self.push_path_followed, failed=failed,
+                         tippable=tippable, refused=self.last_push_refusals)
+        return None if push is None else self.execute_push(push)
+
+    def execute_push(self, push: Push) -> PushResult:
+        """Moves the closed hand along `push_path`, lifts it and goes home."""
+        cfg, ctl = self.config, self.controller
+        obj = self.world.objects[push.object_id]
+        on_table = set(self.on_table())
+        before = self.world.T_world_obj(obj)[:3, 3].copy()
+        closed = float(self.world.model.actuator(ctl.gripper_actuator).ctrlrange[0])
+        ctl.sync()
+        for pose, duration in self.push_path(push):
+            ctl.move(pose, duration, closed, settle=0.0, on_tick=self._tick)
+        lifted = push.T_world_end.copy()
+        lifted[2, 3] += cfg.lift_m
+        ctl.move(lifted, cfg.lift_s, closed, settle=0.3, on_tick=self._tick)
+        self._finish(obj, False)
+        moved = float(np.linalg.norm(self.world.T_world_obj(obj)[:3, 3] - before))
+        knocked_off = sorted(on_table - set(self.on_table()))
+        return PushResult(obj.id, obj.category, push.kind, moved, knocked_off, push.to_json())
 
     def path_followed(self, grasp: Grasp) -> bool:
         """Whether the controller's IK, following `approach_path` from the posture now, ends

@@ -31,6 +31,29 @@ class PickResult:
 
 
 @dataclass
+class PushResult:
+    """One push of a clearing round with moves (`grasping.pushes`)."""
+
+    object_id: int
+    category: str
+    kind: str
+    """"slide" or "tip" (`grasping.pushes.KINDS`)."""
+    moved_m: float
+    """How far the pushed object's centre moved (m)."""
+    knocked_off: list[int] = field(default_factory=list)
+    """Objects the push put off the table (lost: never counted as removed)."""
+    push: dict | None = None
+    wall_s: float = 0.0
+    made_graspable: bool = False
+    """Whether a grasp of the pushed object was planned and tried after the push."""
+
+    def to_json(self) -> dict:
+        return {"object_id": self.object_id, "category": self.category, "kind": self.kind,
+                "moved_m": self.moved_m, "knocked_off": self.knocked_off, "push": self.push,
+                "wall_s": self.wall_s, "made_graspable": self.made_graspable}
+
+
+@dataclass
 class ClearingRound:
     """The attempts of one clearing round and why it stopped."""
 
@@ -45,6 +68,10 @@ class ClearingRound:
     (an estimate of it came out of the round's last perception), "failed" (attempts on it
     that failed), "refused" (where the round stopped on "no grasp found": how many of its
     candidate grasps each filter refused, `grasping.planner.REFUSALS`)}``."""
+    pushes: list[PushResult] = field(default_factory=list)
+    """The round's pushes, in order (a round with moves; none in the strict protocol)."""
+    moves: bool = False
+    """Whether pushes were allowed (each one action of the 2n + 2)."""
 
     @property
     def removed(self) -> int:
@@ -62,8 +89,13 @@ class ClearingRound:
         return self.removed / self.objects
 
     def summary(self) -> dict:
-        return {**summary(self.attempts), "objects": self.objects, "removed": self.removed,
-                "gsr": self.gsr, "dr": self.dr, "stopped": self.stopped, "left": self.left}
+        out = {**summary(self.attempts), "objects": self.objects, "removed": self.removed,
+               "gsr": self.gsr, "dr": self.dr, "stopped": self.stopped, "left": self.left}
+        if self.moves:
+            out |= {"moves": True, "pushes": [p.to_json() for p in self.pushes],
+                    "pushed": len(self.pushes),
+                    "made_graspable": sum(p.made_graspable for p in self.pushes)}
+        return out
 
 
 def summary(results: list[PickResult]) -> dict:

@@ -73,6 +73,21 @@ def test_two_failures_in_a_row_end_the_round_and_failed_objects_stay():
 
 
 @pytest.mark.slow
+def test_with_moves_two_failures_in_a_row_bring_a_push_and_the_round_goes_on():
+    world = World.from_layout(4, 3, categories=("can",), config=WorldConfig(look_seed=4))
+    episode = Episode(world, ShiftedOracle(world), seed=4)
+    cleared = episode.clear(moves=True)
+    episode.close()
+    assert cleared.moves and cleared.pushes, cleared.stopped
+    # Every push came after two failed grasps in a row, and each is one action of 2n + 2.
+    assert len(cleared.attempts) + len(cleared.pushes) <= 2 * 3 + 2
+    assert all(p.kind in ("slide", "tip") and p.moved_m > 0.01 for p in cleared.pushes)
+    summary = cleared.summary()
+    assert summary["pushed"] == len(cleared.pushes) and summary["gsr"] == cleared.gsr
+    assert cleared.removed == sum(a.success for a in cleared.attempts)
+
+
+@pytest.mark.slow
 def test_pick_reports_every_attempt_and_the_round(tmp_path):
     assert main(["pick", "--seed", "2", "--objects", "3", "--layout", "packed", "--estimator",
                  "oracle", "--no-video", "--out", str(tmp_path)]) == 0
