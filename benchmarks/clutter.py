@@ -4,6 +4,7 @@
     python -m benchmarks.clutter --first-seeds 0,100 --record      # what make bench records
     python -m benchmarks.clutter --rows pile:10 --rounds 20 --estimators inkl-pose,oracle
     python -m benchmarks.clutter --rows pile:10 --estimators inkl-pose --out pile10.json
+    python -m benchmarks.clutter --rows pile:5 --estimators oracle --moves  # and with pushes
 
 Each round (VGN's protocol, `grasping.episode.Episode.clear`) clears one
 scene of test-split instances in the world users see (textured, the sensor
@@ -15,6 +16,10 @@ successes / attempts over all rounds of a row, DR = objects removed /
 objects, averaged over rounds; attempts per round and why rounds stopped are
 printed beside them, with what the rounds left on the table, and each rate's standard
 error over rounds (`round_standard_errors`);
+With ``--moves`` every estimator's rows come twice: VGN's strict protocol, and
+"NAME+moves", the same rounds with pushes (`grasping.pushes`; a push is one
+action of the same 2n + 2, GSR stays over grasps), with the pushes per round
+and how many of them were followed by a grasp of the pushed object.
 ``--out`` keeps every round's attempts, each with its reason, grasp and perception:
 20 rounds of 5- or 10-object piles leave DR 7-9 points of it, so two commits' rows differ
 by chance by that much, and two sets of 20 seeds by more (seeds 0-19 and 100-119, README).
@@ -58,6 +63,7 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
     from scenes.layout import LayoutError
     from sim.world import World
 
+    estimator_name, moves = protocol(estimator_name)
     try:
         world = World.from_layout(seed, n_objects, layout=layout,
                                   config=flags.world_config(seed))
@@ -68,9 +74,18 @@ def clearing_round(layout: str, n_objects: int, seed: int, estimator_name: str,
     episode = Episode(world, estimator, sensor=flags.sensor(), seed=seed,
                       detector=episode_detector(masks, estimator_name))
     try:
-        return episode.clear()
+        return episode.clear(moves=moves)
     finally:
         episode.close()
+
+
+MOVES = "+moves"
+"""Suffix of an estimator's name in a row whose rounds allow pushes."""
+
+
+def protocol(name: str) -> tuple[str, bool]:
+    """(estimator, whether pushes are allowed) of a row's estimator name."""
+    return (name[:-len(MOVES)], True) if name.endswith(MOVES) else (name, False)
 
 
 def round_standard_errors(removed: np.ndarray, attempts: np.ndarray, objects: np.ndarray
@@ -108,14 +123,15 @@ def row_table(results: dict, unbuilt: dict) -> str:
     """The Markdown table of `rounds_per_row`'s results: GSR, DR, attempts per round, rounds
     and why they stopped, with the seeds that could not be built."""
     lines = ["| layout, objects | estimator | GSR % | DR % | GSR / DR std. error |"
-             " attempts / round | rounds | stopped because |", "|---|---|---|---|---|---|---|---|"]
+             " attempts / round | pushes / round (then grasped) | rounds | stopped because |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for (layout, n, name), seed_rounds in results.items():
         rounds = [r for _, r in seed_rounds]
         skipped = unbuilt.get((layout, n), [])
         not_built = (f"seeds {', '.join(map(str, skipped))} not built"
                      if skipped else "")
         if not rounds:
-            lines.append(f"| {layout}, {n} | {name} | - | - | - | - | 0 | {not_built} |")
+            lines.append(f"| {layout}, {n} | {name} | - | - | - | - | - | 0 | {not_built} |")
             continue
         removed = np.array([r.removed for r in rounds])
         attempts = np.array([len(r.attempts) for r in rounds])
@@ -124,8 +140,13 @@ def row_table(results: dict, unbuilt: dict) -> str:
                                               np.array([r.objects for r in rounds]))
         stops = ", ".join(f"{k} {v}" for k, v in Counter(r.stopped for r in rounds).items())
         stops += f"; {not_built}" if not_built else ""
+        pushes = "-"
+        if protocol(name)[1]:
+            pushed = sum(len(r.pushes) for r in rounds)
+            grasped = sum(p.made_graspable for r in rounds for p in r.pushes)
+            pushes = f"{pushed / len(rounds):.1f} ({grasped} of {pushed})"
         lines.append(f"| {layout}, {n} | {name} | {gsr:.1f} | {dr:.1f} |"
-                     f" {gsr_se:.1f} / {dr_se:.1f} | {attempts.mean():.1f} |"
+                     f" {gsr_se:.1f} / {dr_se:.1f} | {attempts.mean():.1f} | {pushes} |"
                      f" {len(rounds)} | {stops} |")
     return "\n".join(lines)
 
@@ -210,6 +231,8 @@ def main() -> None:
                         help="the first scene seed of every row, one set of rounds per value,"
                              " comma-separated (100: held-out scenes no setting was chosen on)")
     parser.add_argument("--estimators", default="inkl-pose,inkl-pose-network,oracle,geometric")
+    parser.add_argument("--moves", action="store_true",
+                        help="also run each estimator's rows with pushes (NAME+moves)")
     parser.add_argument("--out", type=Path, default=None,
                         help="also write every round's attempts, with their reasons, as JSON")
     add_world_and_parallel_flags(parser)
@@ -225,6 +248,8 @@ def main() -> None:
     flags, parallelism, world = world_and_parallelism(args, "benchmarks.clutter")
     rows = parse_rows(args.rows, "benchmarks.clutter")
     names = args.estimators.split(",")
+    if args.moves:
+        names += [name + MOVES for name in names if not protocol(name)[1]]
 
     def run_wave(keys):
         run = run_tasks(clearing_round, [(layout, n, seed, name, flags, args.masks)

@@ -29,6 +29,9 @@ class Pick(SceneArgs, MaskFlags):
     protocol: Literal["clear", "once"] = "clear"
     """clear: VGN's clearing round (until the table is clear, no grasp is found, or two
     attempts in a row fail; failed objects may be tried again); once: every object once."""
+    moves: bool = False
+    """With clear: push what no grasp can take (slide it free of its neighbours, tip it
+    over), each push one action of the round's 2n + 2; GSR stays over grasps."""
 
     def run(self) -> None:
         import json
@@ -59,7 +62,7 @@ class Pick(SceneArgs, MaskFlags):
                           seed=self.seed, detector=detector)
         if recorder:
             recorder.attach(episode)
-        clearing = episode.clear() if self.protocol == "clear" else None
+        clearing = episode.clear(moves=self.moves) if self.protocol == "clear" else None
         results = clearing.attempts if clearing is not None else episode.run()
         episode.close()
         masks = "ground truth (oracle)" if self.estimator == "oracle" else self.masks
@@ -91,10 +94,17 @@ class Pick(SceneArgs, MaskFlags):
             gsr = "-" if s["gsr"] is None else f"{100 * s['gsr']:.0f} %"
             print(f"cleared {s['removed']}/{s['objects']} objects in {s['attempted']} attempts"
                   f" (GSR {gsr}, DR {100 * s['dr']:.0f} %; stopped: {s['stopped']})")
+            if clearing.moves:
+                print(f"  pushes: {s['pushed']}, {s['made_graspable']} followed by a grasp of"
+                      " the object pushed")
             for left in s["left"]:
                 if left.get("refused"):
                     why = ", ".join(f"{k} {v}" for k, v in left["refused"].items())
                     print(f"  object {left['object_id']} ({left['category']}): no grasp;"
+                          f" candidates refused: {why}")
+                if left.get("pushes_refused"):
+                    why = ", ".join(f"{k} {v}" for k, v in left["pushes_refused"].items())
+                    print(f"  object {left['object_id']} ({left['category']}): no push;"
                           f" candidates refused: {why}")
         print(f"{s['succeeded']}/{s['attempted']} picked -> {self.out / 'report.json'}"
               + (f", {self.out / 'video.mp4'}" if self.video else ""))

@@ -40,7 +40,7 @@ def test_a_row_whose_scenes_cannot_all_be_built_is_filled_from_the_next_seeds():
     assert len(waves) == 4 and retries == 4
     assert sorted(waves[3]) == [("pile", 10, "inkl-pose", 6), ("pile", 10, "oracle", 6)]
     table = row_table(results, unbuilt)
-    assert ("| pile, 10 | oracle | 66.7 | 20.0 | 0.0 / 0.0 | 3.0 | 4 | no grasp found 4;"
+    assert ("| pile, 10 | oracle | 66.7 | 20.0 | 0.0 / 0.0 | 3.0 | - | 4 | no grasp found 4;"
             " seeds 1, 4, 5 not built |") in table
 
 
@@ -48,8 +48,17 @@ def test_a_row_that_cannot_be_built_stops_after_three_times_its_rounds_of_seeds(
     run_wave, waves = run_wave_where_unbuilt({"pile": set(range(100))})
     results, unbuilt, _ = rounds_per_row([("pile", 12)], ["oracle"], 10, 2, run_wave)
     assert unbuilt[("pile", 12)] == list(range(10, 16)) and results[("pile", 12, "oracle")] == []
-    assert "| pile, 12 | oracle | - | - | - | - | 0 | seeds 10, 11, 12, 13, 14, 15 not built |" \
-        in row_table(results, unbuilt)
+    assert ("| pile, 12 | oracle | - | - | - | - | - | 0 |"
+            " seeds 10, 11, 12, 13, 14, 15 not built |") in row_table(results, unbuilt)
+
+
+def test_a_row_with_moves_counts_its_pushes_and_those_a_grasp_followed():
+    pushes = [SimpleNamespace(made_graspable=True), SimpleNamespace(made_graspable=False)]
+    rounds = [(0, SimpleNamespace(**vars(fake_round(2, 3, 5)), pushes=pushes)),
+              (1, SimpleNamespace(**vars(fake_round(5, 5, 5)), pushes=[]))]
+    table = row_table({("pile", 5, "oracle+moves"): rounds}, {})
+    assert "| pile, 5 | oracle+moves | 87.5 | 70.0 |" in table  # 7 of 8 grasps, (2 + 5) / 10
+    assert "| 4.0 | 1.0 (1 of 2) | 2 |" in table
 
 
 def test_standard_errors_are_zero_where_rounds_agree_and_grow_as_they_spread():
