@@ -24,7 +24,9 @@ check, and the object planned is taken away (parked as a picked one is), the
 rest settling by physics, until the table is clear or no object left has a
 grasp. Its DR is what the protocol allows this planner with exact poses and
 a hand that never misses; the objects it leaves are listed by category,
-seen or not.
+seen or not. With moves (the same round on the scene built again, pushes
+allowed as in `Episode.clear(moves=True)`: where no object left has a grasp,
+the best push, each one action of 2n + 2), the same count beside it.
 """
 
 from __future__ import annotations
@@ -58,25 +60,33 @@ def resting_pose(T_world_obj) -> str:
     return "lying" if abs(up) < 0.3 else "tilted"
 
 
-def ideal_round(episode) -> dict:
+def ideal_round(episode, moves: bool = False) -> dict:
     """Clears ``episode``'s scene as `Episode.clear` would if every grasp it planned held:
-    the number of objects removed, why it stopped and the objects left (category, and
-    whether the last perception saw it)."""
+    the number of objects removed, the pushes made (``moves``: where no object has a grasp,
+    the best push, each one action of 2n + 2), why it stopped and the objects left
+    (category, and whether the last perception saw it)."""
     from grasping.belief import pick_order
 
-    world, removed = episode.world, 0
-    while left := set(episode.on_table()):
+    world, removed, pushes = episode.world, 0, 0
+    budget = 2 * len(world.objects) + 2
+    while (left := set(episode.on_table())) and removed + pushes < budget:
         beliefs, _ = episode.perceive()
         order = [b for b in pick_order(list(beliefs.values())) if b.object_id in left]
         found = episode.first_grasp(order, beliefs)
+        if found is None and moves and episode.make_push(left) is not None:
+            pushes += 1
+            continue
         if found is None:
-            return {"removed": removed, "stopped": "no grasp found",
+            return {"removed": removed, "pushes": pushes, "stopped": "no grasp found",
                     "left": [{"category": world.objects[i].category, "seen": i in beliefs}
                              for i in sorted(left)]}
         episode.park(world.objects[found[0].object_id])
         world.settle()
         removed += 1
-    return {"removed": removed, "stopped": "table clear", "left": []}
+    return {"removed": removed, "pushes": pushes,
+            "stopped": "attempt limit" if left else "table clear",
+            "left": [{"category": world.objects[i].category, "seen": True}
+                     for i in sorted(left)]}
 
 
 def scene_graspability(layout: str, n_objects: int, seed: int,
@@ -92,11 +102,16 @@ def scene_graspability(layout: str, n_objects: int, seed: int,
     from scenes.layout import LayoutError
     from sim.world import World
 
+    def episode_of_the_scene():
+        world = World.from_layout(seed, n_objects, layout=layout,
+                                  config=flags.world_config(seed))
+        return Episode(world, OracleEstimator(world), sensor=flags.sensor(), seed=seed)
+
     try:
-        world = World.from_layout(seed, n_objects, layout=layout, config=flags.world_config(seed))
+        episode = episode_of_the_scene()
     except LayoutError as err:
         return str(err)
-    episode = Episode(world, OracleEstimator(world), sensor=flags.sensor(), seed=seed)
+    world = episode.world
     try:
         beliefs, _ = episode.perceive()
         T_home = home_tcp_pose(world)
@@ -108,9 +123,14 @@ def scene_graspability(layout: str, n_objects: int, seed: int,
                         "alone": bool(candidate_grasps(b, [], T_home, planner)),
                         "among": bool(candidate_grasps(b, others, T_home, planner))})
         objects = out + [{"hidden": True}] * (len(world.objects) - len(beliefs))
-        return {"objects": objects, "ideal": ideal_round(episode)}
+        ideal = ideal_round(episode)
     finally:
         episode.close()
+    with_moves = episode_of_the_scene()  # the scene again, as built: the same seed
+    try:
+        return {"objects": objects, "ideal": ideal, "ideal_moves": ideal_round(with_moves, True)}
+    finally:
+        with_moves.close()
 
 
 def ceiling_table(results: dict, unbuilt: dict | None = None) -> str:
@@ -119,8 +139,9 @@ def ceiling_table(results: dict, unbuilt: dict | None = None) -> str:
     unbuilt = unbuilt or {}
     lines = ["| layout, objects | scenes | objects | not seen at first | no grasp even alone |"
              " no grasp among the others | DR ceiling % | no grasp even alone, by category and"
-             " pose | DR if every grasp held % | left so, by category |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             " pose | DR if every grasp held % | left so, by category |"
+             " with moves: DR if every grasp held % (pushes) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for (layout, n), scenes in results.items():
         built = [s for s in scenes if not isinstance(s, str)]
         everything = [o for s in built for o in s["objects"]]
@@ -130,6 +151,9 @@ def ceiling_table(results: dict, unbuilt: dict | None = None) -> str:
         which = Counter(f"{o['category']} {o['pose']}" for o in never)
         ceiling = 100 * (1 - len(never) / max(len(everything), 1))
         ideal_dr = 100 * sum(s["ideal"]["removed"] for s in built) / max(len(everything), 1)
+        moved = [s["ideal_moves"] for s in built if "ideal_moves" in s]
+        moves_dr = (f"{100 * sum(m['removed'] for m in moved) / max(len(everything), 1):.1f}"
+                    f" ({sum(m['pushes'] for m in moved)})" if moved else "-")
         left = [o for s in built for o in s["ideal"]["left"]]
         left_by = Counter(o["category"] for o in left).most_common()
         unseen = sum(not o["seen"] for o in left)
@@ -142,7 +166,7 @@ def ceiling_table(results: dict, unbuilt: dict | None = None) -> str:
                      f" {', '.join(f'{k} {v}' for k, v in which.most_common()) or '-'} |"
                      f" {ideal_dr:.1f} |"
                      f" {', '.join(f'{k} {v}' for k, v in left_by) or '-'}"
-                     f"{f' ({unseen} unseen)' if unseen else ''} |")
+                     f"{f' ({unseen} unseen)' if unseen else ''} | {moves_dr} |")
     return "\n".join(lines)
 
 

@@ -247,7 +247,7 @@ class Episode:
                     # may be an object the detector missed (a texture it never saw).
                     result = self._next_attempt(left, failed_grasps, failed_last, propose=True)
             if result is None and moves:
-                pushed = self._push(left, push_first, set(failed_grasps))
+                pushed = self.make_push(left, push_first, set(failed_grasps))
                 if pushed is not None:
                     pushed.wall_s = time.perf_counter() - start
                     pushes.append(pushed)
@@ -388,8 +388,8 @@ class Episode:
         error = self.controller.commanded_path_error(self.push_path(push))
         return error <= self.config.planner.path_tolerance_m
 
-    def _push(self, left: set[int], perceive_first: bool, failed: set[int]
-              ) -> PushResult | None:
+    def make_push(self, left: set[int], perceive_first: bool = False,
+                  failed: set[int] = frozenset()) -> PushResult | None:
         """Plans the best push of the objects ``left`` from the last perception (a new one
         first where ``perceive_first``) and makes it; None when no push is found.
         ``failed``: the objects a grasp failed on (`grasping.pushes.plan_push`)."""

@@ -6,15 +6,20 @@ def test_the_ceiling_counts_objects_with_no_grasp_even_alone_and_names_unbuilt_s
                            {"category": "can", "pose": "upright", "alone": True,
                             "among": False}],
                "ideal": {"removed": 1, "stopped": "no grasp found",
-                         "left": [{"category": "mug", "seen": True}]}},
+                         "left": [{"category": "mug", "seen": True}]},
+               "ideal_moves": {"removed": 2, "pushes": 3, "stopped": "table clear",
+                               "left": []}},
               {"objects": [{"hidden": True}],
                "ideal": {"removed": 0, "stopped": "no grasp found",
-                         "left": [{"category": "bowl", "seen": False}]}}]
+                         "left": [{"category": "bowl", "seen": False}]},
+               "ideal_moves": {"removed": 0, "pushes": 0, "stopped": "no grasp found",
+                               "left": [{"category": "bowl", "seen": False}]}}]
     table = ceiling_table({("pile", 10): scenes}, {("pile", 10): [1, 5]})
     # 3 objects, 1 never graspable (the hidden one counts as graspable): 66.7 %; the ideal
-    # rounds remove 1 of 3 and leave a seen mug and an unseen bowl.
+    # rounds remove 1 of 3 and leave a seen mug and an unseen bowl; with 3 pushes, 2 of 3.
     assert table.splitlines()[-1] == ("| pile, 10 | 2 (seeds 1, 5 not built) | 3 | 1 | 1 | 2 |"
-                                      " 66.7 | mug lying 1 | 33.3 | mug 1, bowl 1 (1 unseen) |")
+                                      " 66.7 | mug lying 1 | 33.3 | mug 1, bowl 1 (1 unseen) |"
+                                      " 66.7 (3) |")
 
 
 def test_an_ideal_round_takes_away_every_object_it_plans_a_grasp_for():
@@ -26,7 +31,7 @@ def test_an_ideal_round_takes_away_every_object_it_plans_a_grasp_for():
     episode = Episode(world, OracleEstimator(world), seed=2)
     try:
         cleared = ideal_round(episode)
-        assert cleared == {"removed": 3, "stopped": "table clear", "left": []}
+        assert cleared == {"removed": 3, "pushes": 0, "stopped": "table clear", "left": []}
         assert episode.on_table() == [] and len(episode.parked) == 3
     finally:
         episode.close()
