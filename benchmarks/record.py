@@ -30,6 +30,17 @@ from scenes.files import atomic_write_text
 
 RESULTS = Path(__file__).resolve().parent / "results"
 """Where the recorded results files live."""
+ROOT = RESULTS.parent.parent
+
+
+def shown_argument(argument: str) -> str:
+    """A command-line argument as a results file shows it: an absolute path outside the
+    repository (where this machine put a copy, ``--out /tmp/x.json``) by its name alone,
+    one inside it relative to the repository; the file names no path outside it."""
+    if not argument.startswith("/"):
+        return argument
+    path = Path(argument).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else path.name
 
 
 class _Tee(io.TextIOBase):
@@ -94,9 +105,11 @@ class Record:
         self._redirect.__exit__(kind, value, traceback)
         if kind is not None or not self.enabled:
             return
+        argv = [shown_argument(a) for a in sys.argv[1:]]
         command = "python -m " + " ".join(
-            shlex.quote(a) for a in [sys.modules["__main__"].__spec__.name, *sys.argv[1:]]) \
-            if getattr(sys.modules["__main__"], "__spec__", None) else shlex.join(sys.argv)
+            shlex.quote(a) for a in [sys.modules["__main__"].__spec__.name, *argv]) \
+            if getattr(sys.modules["__main__"], "__spec__", None) else shlex.join(
+                [shown_argument(sys.argv[0]), *argv])
         header = (f"`{command}`\n\ncommit {commit()}; {machine()}; "
                   f"{time.strftime('%Y-%m-%d')}; {time.perf_counter() - self._start:.0f} s\n\n")
         figures = ""

@@ -31,3 +31,11 @@ def test_an_unrecorded_or_failed_run_writes_nothing(tmp_path):
     except RuntimeError:
         pass
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_results_file_names_no_path_outside_the_repository():
+    from benchmarks.record import ROOT, shown_argument
+
+    assert shown_argument("/srv/elsewhere/clutter.json") == "clutter.json"
+    assert shown_argument(str(ROOT / "benchmarks" / "results")) == "benchmarks/results"
+    assert shown_argument("--workers") == "--workers" and shown_argument("2") == "2"
