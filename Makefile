@@ -47,7 +47,7 @@ bench: setup
 	$(PY) -m benchmarks.detector --record
 	$(PY) -m benchmarks.pose --workers 2 --record
 	$(PY) -m benchmarks.grasp --estimators inkl-pose,oracle --seeds 20 --clutter-scenes 20 --workers 2 --record
-	$(PY) -m benchmarks.clutter --estimators inkl-pose,oracle --first-seeds 0,100 --workers 2 --record
+	$(PY) -m benchmarks.clutter --estimators inkl-pose,oracle --moves --first-seeds 0,100 --workers 2 --record
 	$(PY) -m benchmarks.grasp_ceiling --first-seeds 0,100 --workers 2 --record
 	$(PY) -m benchmarks.foreign --workers 2 --record
 

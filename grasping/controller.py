@@ -36,6 +36,9 @@ from sim.robot import (
 )
 from sim.world import TABLE_GEOM, World
 
+WRIST_BODIES = ("link5", "link6", "link7")
+"""Arm links kept off the table with the hand (`ControllerConfig.table_clearance_m`)."""
+
 SETTLE_MAX_S = 1.5
 """Longest a move settles on its target after its line, beyond its minimum settle time."""
 
@@ -79,8 +82,11 @@ class ArmController:
                                          lm_damping=config.lm_damping)
         self.posture_task = mink.PostureTask(model, cost=config.posture_cost)
         self.posture_task.set_target(_home_configuration(world))
+        # The forearm and wrist too: a grasp approached level with the table, low down,
+        # brings link 5 into the table's top before the hand (a lying mug's rim).
         hand_geoms = [model.geom(g).name or g for g in range(model.ngeom)
-                      if model.body(model.geom_bodyid[g]).name in (HAND_BODY, *FINGER_BODIES)
+                      if model.body(model.geom_bodyid[g]).name in (*WRIST_BODIES, HAND_BODY,
+                                                                   *FINGER_BODIES)
                       and model.geom_contype[g]]
         self.limits = [
             mink.ConfigurationLimit(model),

@@ -52,6 +52,30 @@ def _monitor_after(world, obj, lift_to: float | None, seconds: float = 2.2):
     return monitor
 
 
+def test_a_low_level_approach_keeps_the_forearm_off_the_table():
+    # Where a lying mug's rim is pinched: 4.3 cm up, approached level with the table.
+    world = World.build([Placement("can", 11, 0.3, -0.3, 0.0)])
+    controller = ArmController(world)
+    above = tcp_pose([0.53, 0.045, 0.22], [0.943, 0.332, 0.0], [-0.332, 0.943, 0.0])
+    pregrasp, grasp = above.copy(), above.copy()
+    pregrasp[2, 3] = grasp[2, 3] = 0.043
+    grasp[:3, 3] += 0.1 * grasp[:3, 2]
+    model, data = world.model, world.data
+    arm = {model.body(f"link{i}").id for i in range(1, 8)}
+    table = world.table_geom_id
+    touched = []
+
+    def arm_on_table():
+        touched.extend(c for c in data.contact[:data.ncon]
+                       if table in (c.geom1, c.geom2)
+                       and {model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]} & arm)
+
+    for target, seconds in ((above, 1.5), (pregrasp, 1.0), (grasp, 1.0)):
+        error = controller.move(target, seconds, 0.02, on_tick=arm_on_table)
+    assert not touched
+    assert error < 0.01
+
+
 def test_an_object_lying_on_the_table_is_missed():
     world = World.build([Placement("can", 11, 0.5, 0.0, 0.0)])
     success, reason, _ = _monitor_after(world, world.objects[0], None).verdict()
