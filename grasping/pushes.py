@@ -41,7 +41,6 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
-from itertools import product
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -218,13 +217,18 @@ def candidate_pushes(target: ObjectBelief, others: list[ObjectBelief], world,
         kinds = [("slide", config.slide_height_m + FINGERTIP_BEYOND_TCP_M)]
         if tip and config.tip_height_fraction * height > depth / (2 * config.tip_friction):
             kinds.append(("tip", config.tip_height_fraction * height))
-        for (kind, tcp_z), broadside in product(kinds, (True, False)):
-            push = _push_along(target, others, world, config, centre, d, float(along.min()),
-                               kind, tcp_z, height, tree, now, reseat, broadside)
-            if isinstance(push, Push):
-                out.append(push)
-                break  # broadside first: the wider contact pushes straighter
-            refused[push] += 1
+        for kind, tcp_z in kinds:
+            why = ""
+            for broadside in (True, False):  # broadside first: it pushes straighter
+                push = _push_along(target, others, world, config, centre, d,
+                                   float(along.min()), kind, tcp_z, height, tree, now, reseat,
+                                   broadside)
+                if isinstance(push, Push):
+                    out.append(push)
+                    break
+                why = why or push
+            else:
+                refused[why] += 1
     return sorted(out, key=lambda p: -p.score)
 
 

@@ -79,6 +79,12 @@ def test_a_tall_object_is_tipped_a_low_wide_one_is_not():
                    for p in candidate_pushes(bowl, [], _Table(), reseat=True, tip=True))
 
 
+def test_a_tall_object_free_to_slide_may_be_tipped_as_well():
+    bottle = _can(0, 0.5, 0.0, radius=0.03, height=0.24)
+    kinds = {p.kind for p in candidate_pushes(bottle, [], _Table(), reseat=True, tip=True)}
+    assert kinds == {"slide", "tip"}
+
+
 def test_a_tip_that_would_lay_the_object_onto_a_neighbour_is_refused():
     bottle = _can(0, 0.5, 0.0, radius=0.03, height=0.24)
     ring = [_can(i + 1, 0.5 + 0.2 * np.cos(a), 0.2 * np.sin(a), seed=i + 1)
