@@ -46,6 +46,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from grasping.belief import ObjectBelief
+from grasping.grasps import tcp_pose
 from grasping.hand import hand_boxes, hits, lowest_z
 from perception.metrics.nocs import box_corners
 
@@ -131,14 +132,9 @@ def pushing_pose(position: np.ndarray, direction: np.ndarray, broadside: bool = 
     """TCP pose (4, 4) of the closed hand pointing down at ``position``: its closing axis
     across the push ``direction`` (3,) (``broadside``: the fingers and the 21 cm palm meet
     the object side on), or along it (the 6 cm-wide hand passes between neighbours)."""
-    z = np.array([0.0, 0.0, -1.0])
-    y = (np.array([-direction[1], direction[0], 0.0]) if broadside
-         else np.array([direction[0], direction[1], 0.0]))
-    y /= np.linalg.norm(y)
-    pose = np.eye(4)
-    pose[:3, :3] = np.stack([np.cross(y, z), y, z], axis=1)
-    pose[:3, 3] = position
-    return pose
+    closing = ([-direction[1], direction[0], 0.0] if broadside
+               else [direction[0], direction[1], 0.0])
+    return tcp_pose(position, [0.0, 0.0, -1.0], closing)
 
 
 def object_outline(target: ObjectBelief) -> np.ndarray:
