@@ -17,8 +17,9 @@ def test_a_folder_is_split_by_mask_source_and_sampled_evenly(tmp_path):
     sets = validation_sets([tmp_path / "pile"], objects=3)
     assert [s.name for s in sets] == ["pile/renderer", "pile/detector"]
     for s in sets:
-        assert 1 <= len(s.index) <= 3 and len(np.unique(s.index)) == len(s.index)
         source = 0 if s.name.endswith("renderer") else 1
+        assert (s.arrays["mask_source"] == source).sum() > 3  # more than the 3 asked for
+        assert len(s.index) == 3 and len(np.unique(s.index)) == 3
         assert (s.arrays["mask_source"][s.index] == source).all()
 
 
