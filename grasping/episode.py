@@ -439,7 +439,7 @@ class Episode:
         others_before = {o.id: self.world.T_world_obj(o)[:3, 3].copy()
                          for o in self.world.objects if o.id != obj.id and o.id not in self.parked}
         ctl.sync()
-        diagnosis = AttemptWatch(self.world, obj, self.parked)
+        diagnosis = AttemptWatch(self.world, obj, grasp.T_world_tcp, ctl.tcp_pose, self.parked)
 
         def in_phase(phase: str):
             def tick():

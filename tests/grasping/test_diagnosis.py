@@ -9,6 +9,10 @@ from grasping.diagnosis import where_it_went_wrong
     (None, ""),
     ({"first_contact": {"approach": "neighbour", "close": "target"}}, "neighbour in approach"),
     ({"first_contact": {"pregrasp": "target"}}, "target in pregrasp"),
+    ({"first_contact": {"approach": "target"}, "tcp_error_at_close_m": 0.03},
+     "target in approach, hand short"),
+    ({"first_contact": {}, "tcp_error_at_close_m": 0.03}, "hand short"),
+    ({"first_contact": {"close": "target"}, "tcp_error_at_close_m": 0.005}, ""),
     ({"first_contact": {"close": "table"}}, "table in close"),
     ({"first_contact": {"close": "target"}, "target_moved_before_close_m": 0.03},
      "target pushed before closing"),
@@ -33,5 +37,6 @@ def test_a_pick_records_what_the_hand_met_in_each_phase():
     contacts = result.diagnosis["first_contact"]
     assert contacts.get("close") == "target" and "transit" not in contacts
     assert result.diagnosis["target_moved_before_close_m"] < 0.01
+    assert result.diagnosis["tcp_error_at_close_m"] < 0.01
     assert result.diagnosis["neighbours_moved"] == []
     assert result.to_json()["diagnosis"] == result.diagnosis
