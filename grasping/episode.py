@@ -210,15 +210,8 @@ class Episode:
 
     def on_table(self) -> list[int]:
         """Ids of the objects still on the table (not picked, not knocked off it)."""
-        cfg = self.world.config
-        hx, hy, _ = cfg.table_half_extents
-        ids = []
-        for o in self.world.objects:
-            x, y, z = self.world.T_world_obj(o)[:3, 3]
-            if (o.id not in self.parked and abs(x - cfg.table_center_x) < hx and abs(y) < hy
-                    and z > 0.0):
-                ids.append(o.id)
-        return ids
+        return [o.id for o in self.world.objects
+                if o.id not in self.parked and self.world.on_table(o)]
 
     def clear(self, max_attempts: int | None = None, moves: bool = False) -> ClearingRound:
         """One clearing round (VGN's protocol); see the module docstring. ``moves``: with
@@ -397,10 +390,14 @@ class Episode:
             self.perceive()
         # An object whose grasps no neighbour blocked has none even alone: it may be tipped.
         tippable = {i for i, why in self.last_refusals.items() if why and not why["neighbour"]}
+        # One whose grasps the arm's reach refused may be slid where they are reached.
+        out_of_reach = {i for i, why in self.last_refusals.items()
+                        if why and (why["ik_unreachable"] or why["path_not_followed"])}
         self.last_push_refusals = {}
         push = plan_push(self.last_beliefs, left, self.world, self.neighbours,
-                         self.config.pushes, path_check=self.push_path_followed, failed=failed,
-                         tippable=tippable, refused=self.last_push_refusals)
+                         self.config.pushes, path_check=self.push_path_followed,
+                         reseat=failed | out_of_reach, tippable=tippable,
+                         refused=self.last_push_refusals)
         return None if push is None else self.execute_push(push)
 
     def execute_push(self, push: Push) -> PushResult:

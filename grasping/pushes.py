@@ -15,10 +15,11 @@ direction. Two kinds:
   the push, to the nearest point of any other object (capped at
   `clearance_cap_m`), less that distance now. A slide that gains under
   `min_gain_m` is not proposed (it would move an object without freeing it),
-  but for an object a grasp already failed on (``reseat``): moved, it is seen
-  and estimated afresh, and the grasps its old pose placed no longer count
-  against it (`Episode.clear`). Such a slide scores `reseat_score`, toward
-  the middle of the region the arm picks from.
+  but for an object a grasp already failed on, or whose grasps the arm's reach
+  refused (``reseat``): moved, it is seen and estimated afresh, the grasps its
+  old pose placed no longer count against it (`Episode.clear`), and nearer the
+  middle the arm reaches it. Such a slide scores `reseat_score`, toward the
+  middle of the region the arm picks from.
 - tip: the hand at `tip_height_fraction` of the object's seen height, for an
   object whose grasps no neighbour blocked (``tip``: it has none even alone)
   and that is tall enough for its depth along the direction (a lid tented on an
@@ -32,7 +33,7 @@ A push is kept when the hand, at the start and along the way down to it
 and along the push, clears the table and every other object's seen points
 (the target is what it pushes), the object's seen points moved by the push
 (and, for a tip, laid over by its height) stay `edge_margin_m` inside the
-table and within the region the arm picks from (`REACH_X`, `REACH_Y`), and
+table and within the region the arm picks from (`sim.table.in_reach`), and
 IK reaches the start and the end, and the controller would follow the path
 (``path_check``). The same boxes as the grasp planner's (`grasping.hand`).
 """
@@ -49,13 +50,10 @@ from grasping.belief import ObjectBelief
 from grasping.grasps import tcp_pose
 from grasping.hand import hand_boxes, hits, lowest_z
 from perception.metrics.nocs import box_corners
+from sim.table import REACH_X, in_reach, over_table
 
 DIRECTIONS = 12
 """Table-plane directions tried for each object, evenly spaced."""
-REACH_X = (0.26, 0.78)
-REACH_Y = 0.42
-"""Where a pushed object must end (world x range and |y|, m): where the arm picks from
-above (`sim.pile.REACH_X`)."""
 FINGERTIP_BEYOND_TCP_M = 0.012
 """How far the closed fingertips reach past the TCP along the approach (`grasping.hand`)."""
 KINDS = ("slide", "tip")
@@ -91,7 +89,7 @@ class PushConfig:
     min_gain_m: float = 0.02
     """Least clearance gain (m) of a slide worth making."""
     reseat_score: float = 0.01
-    """Score of a slide that gains no clearance, for an object a grasp failed on."""
+    """Score of a slide that gains no clearance (``reseat``), toward the middle of the region."""
     tip_score: float = 0.2
     """Score of a tip (a slide's is its clearance gain, m, at most `clearance_cap_m`)."""
     edge_margin_m: float = 0.05
@@ -166,13 +164,10 @@ def tipped_over(points: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 
 def _inside_table(points: np.ndarray, world, margin: float) -> bool:
-    cfg = world.config
-    hx, hy, _ = cfg.table_half_extents
-    x, y = points[:, 0], points[:, 1]
-    return bool(np.all(np.abs(x - cfg.table_center_x) <= hx - margin)
-                and np.all(np.abs(y) <= hy - margin)
-                and REACH_X[0] <= float(np.median(x)) <= REACH_X[1]
-                and abs(float(np.median(y))) <= REACH_Y)
+    """Whether moved points (N, 3) lie over the table, ``margin`` inside its edges, their
+    middle in the pick region."""
+    return bool(np.all(over_table(world.config, points[:, :2], margin))
+                and in_reach(np.median(points[:, :2], axis=0)))
 
 
 def _hand_clear(pose: np.ndarray, target: ObjectBelief | None, others: list[ObjectBelief],
@@ -191,9 +186,9 @@ def candidate_pushes(target: ObjectBelief, others: list[ObjectBelief], world,
                      tip: bool = False, refused: Counter | None = None) -> list[Push]:
     """The pushes of ``target`` that pass the geometric checks, best first (see the module
     docstring); ``others``: every other object, the unclaimed points among them;
-    ``reseat``: a grasp failed on it (slides that gain no clearance allowed); ``tip``: no
-    neighbour blocked its grasps (tips allowed); ``refused``:
-    counts each refused candidate under its `PUSH_REFUSALS` reason."""
+    ``reseat``: slides that gain no clearance allowed (a grasp failed on it, or the arm's
+    reach refused its grasps); ``tip``: no neighbour blocked its grasps (tips allowed);
+    ``refused``: counts each refused candidate under its `PUSH_REFUSALS` reason."""
     refused = Counter() if refused is None else refused
     seen = target.points_world
     if seen is None or len(seen) < 10:
@@ -276,12 +271,13 @@ def _push_along(target, others, world, config: PushConfig, centre, d, rear: floa
 
 def plan_push(beliefs: dict[int, ObjectBelief], left: set[int], world,
               neighbours, config: PushConfig = PushConfig(), path_check=None,
-              failed: set[int] = frozenset(), tippable: set[int] = frozenset(),
+              reseat: set[int] = frozenset(), tippable: set[int] = frozenset(),
               refused: dict[int, Counter] | None = None) -> Push | None:
     """The best push of any object in ``left`` whose start and end IK reaches and whose path
     ``path_check`` (a callable taking a `Push`) passes; None when none does.
     ``neighbours(beliefs, target)``: what a push of ``target`` keeps clear of
-    (`Episode.neighbours`); ``failed``: the objects a grasp failed on (``reseat``);
+    (`Episode.neighbours`); ``reseat``: the objects a slide may move without a gain in
+    clearance (a grasp failed on them, or the arm's reach refused their grasps);
     ``tippable``: those whose grasps no neighbour blocked (``tip``);
     ``refused``: gets, by object, how many candidates each check refused."""
     from grasping.controller import solve_reachability
@@ -291,7 +287,7 @@ def plan_push(beliefs: dict[int, ObjectBelief], left: set[int], world,
     for object_id, target in beliefs.items():
         if object_id in left:
             pushes += candidate_pushes(target, neighbours(beliefs, target), world, config,
-                                       object_id in failed, object_id in tippable,
+                                       object_id in reseat, object_id in tippable,
                                        refused.setdefault(object_id, Counter()))
     pushes.sort(key=lambda p: -p.score)
     for push in pushes[:config.max_ik_checks]:

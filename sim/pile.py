@@ -18,6 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from scenes.layout import LayoutError
+from sim.table import in_reach
 
 PILE_SETTLE_S = 6.0
 """Simulated time (s) each drop may take to come to rest."""
@@ -25,10 +26,6 @@ REST_SPEED = 0.02
 """Largest object speed (m/s; rad/s x 0.1 m) that counts as at rest in a pile: a can
 rolling slowly over a bowl (0.1 rad/s) would take tens of seconds to stop; it is stopped
 (its velocity zeroed) once the pile is down."""
-REACH_X = (0.26, 0.78)
-REACH_Y = 0.40
-"""Where a pile's objects must come to rest (m): the pick area and a little more, within
-the Panda's reach from above. An object that bounces or rolls beyond is dropped again."""
 NEAR_M = 0.15
 """Objects whose centre lies this close (m, in the plane) to a drop point raise its height."""
 REDROPS = 6
@@ -103,7 +100,7 @@ def _drop(world, obj, dropped, x: float, y: float, quat, height: float) -> float
                         for sz in (-.5, .5)]) * obj.instance.size
     lowest = float((corners @ R.T)[:, 2].min())
     below = max([0.0] + [_top(world, o) for o in dropped if o is not obj
-                         and _on_table(world, o) and np.hypot(*(_xy(world, o)
+                         and world.on_table(o) and np.hypot(*(_xy(world, o)
                                                                 - [x, y])) < NEAR_M])
     data.qpos[obj.qpos_adr:obj.qpos_adr + 7] = [x, y, below + height - lowest, w, qx, qy, qz]
     data.qvel[obj.dof_adr:obj.dof_adr + 6] = 0.0
@@ -114,11 +111,11 @@ def _drop(world, obj, dropped, x: float, y: float, quat, height: float) -> float
 def _check_resting(world, objects) -> None:
     """`PileError` for the first of ``objects`` off the table or out of the arm's reach."""
     for obj in objects:
-        if not _on_table(world, obj):
+        if not world.on_table(obj):
             raise PileError(f"object {obj.id} ({obj.category}) fell off the table when the"
                             " pile was dropped")
         x, y = world.data.xpos[obj.body_id][:2]
-        if not (REACH_X[0] <= x <= REACH_X[1] and abs(y) <= REACH_Y):
+        if not in_reach((x, y)):
             raise PileError(f"object {obj.id} ({obj.category}) rolled out of the arm's reach"
                             f" (to x {x:.2f} m, y {y:.2f} m) when the pile was dropped")
 
@@ -172,11 +169,3 @@ def _top(world, obj) -> float:
     corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
                         for sz in (-.5, .5)]) * obj.instance.size
     return float((corners @ T[:3, :3].T)[:, 2].max() + T[2, 3])
-
-
-def _on_table(world, obj) -> bool:
-    """Whether the object's centre is over the table top and not below it."""
-    cfg = world.config
-    hx, hy, _ = cfg.table_half_extents
-    x, y, z = world.data.xpos[obj.body_id]
-    return abs(x - cfg.table_center_x) < hx and abs(y) < hy and z > 0.0

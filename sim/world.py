@@ -29,6 +29,7 @@ from sim.robot import (
     finger_qpos_addresses,
     panda_spec,
 )
+from sim.table import over_table
 
 CAMERA_NAME = "view"
 TABLE_GEOM = "table"
@@ -323,6 +324,11 @@ class World:
         speeds = [np.abs(self.data.qvel[o.dof_adr:o.dof_adr + 6]) * [1, 1, 1, .1, .1, .1]
                   for o in self.objects]
         return float(np.max(speeds))
+
+    def on_table(self, obj: SceneObject) -> bool:
+        """Whether the object's centre is over the table top and above it (`sim.table`)."""
+        position = self.data.xpos[obj.body_id]
+        return over_table(self.config, position[:2]) and position[2] > 0.0
 
     def T_world_obj(self, obj: SceneObject) -> np.ndarray:
         """Current pose (4, 4) of an object's canonical frame in the world."""
