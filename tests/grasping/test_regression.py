@@ -76,3 +76,30 @@ def test_the_shipped_checkpoint_picks_above_its_floor():
     """The demo's own path: estimated poses from the shipped checkpoint drive the grasps."""
     estimator = load_estimator("inkl-pose", None)
     _check_floor("inkl-pose", lambda world: estimator, LEARNED_FLOOR, shared_detector())
+
+
+@pytest.mark.slow
+def test_a_lone_mug_wider_than_the_hand_is_taken_by_its_rim(tmp_path):
+    """A user's mug whose 9.5 cm body the 8 cm hand cannot close around (a scene-file mesh
+    in a look the detector never saw) is picked by its rim, not refused."""
+    import json
+
+    import trimesh
+
+    from scenes.foreign_looks import write_foreign_object
+
+    path = write_foreign_object("mug", 1, tmp_path, placement={"x": 0.5, "y": 0.0, "yaw": 1.0})
+    scene = json.loads(path.read_text())
+    body = trimesh.load(tmp_path / "object.glb", force="mesh").extents[2]  # canonical z
+    scene["objects"][0]["scale"] = 0.095 / body
+    path.write_text(json.dumps(scene))
+    world = World.from_scene_file(path, 1, WorldConfig(look_seed=1))
+    assert world.objects[0].instance.size[2] == pytest.approx(0.095, abs=1e-3)
+    episode = Episode(world, load_estimator("inkl-pose", None), seed=1,
+                      detector=shared_detector())
+    try:
+        cleared = episode.clear()
+    finally:
+        episode.close()
+    assert cleared.removed == 1, cleared.summary()
+    assert cleared.attempts[-1].grasp["source"] in ("rim", "rim_across", "handle")
