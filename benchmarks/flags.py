@@ -70,7 +70,7 @@ def world_and_parallelism(args: argparse.Namespace, prog: str
     flags = WorldFlags(textures=not args.no_textures, depth_noise=not args.no_depth_noise)
     parallelism = parallelism_of(args, prog)
     masks = "detector masks" if args.masks == "detector" else "renderer masks (easier world)"
-    if "oracle" in args.estimators.split(","):
+    if "oracle" in {name.partition("+")[0] for name in args.estimators.split(",")}:
         masks += " (the oracle's rows: ground-truth poses, renderer masks)"
     label = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
                        ("sensor noise" if flags.depth_noise else "perfect images (easier world)"),

@@ -14,7 +14,9 @@ def test_a_bad_row_is_a_one_line_error_naming_it(text):
 
 
 @pytest.mark.parametrize("estimators, says_oracle", [("inkl-pose", False),
-                                                     ("inkl-pose,oracle", True)])
+                                                     ("inkl-pose,oracle", True),
+                                                     ("oracle+moves", True),
+                                                     ("inkl-pose+moves", False)])
 def test_the_world_label_says_the_oracles_rows_read_ground_truth(estimators, says_oracle):
     import argparse
 
