@@ -292,9 +292,21 @@ def report(results: dict, unbuilt: dict) -> None:
         wrong = Counter(where_it_went_wrong(a.diagnosis) or "nothing seen"
                         for _, r in rounds for a in r.attempts if not a.success)
         print(f"- {key[0]} {key[1]}, {key[2]}: {dict(wrong.most_common()) or 'none'}")
+    print("\nAttempts by grasp source, succeeded / tried:")
+    for key, rounds in results.items():
+        attempts = [a for _, r in rounds for a in r.attempts]
+        print(f"- {key[0]} {key[1]}, {key[2]}: {by_source(attempts)}")
     print("\nLeft on the table when the rounds stopped:")
     for key, seed_rounds in results.items():
         print(f"- {key[0]} {key[1]}, {key[2]}: {left_summary([r for _, r in seed_rounds])}")
+
+
+def by_source(attempts) -> str:
+    """``"side 76/80, rim 62/64, ..."``: successes over attempts per grasp source, most
+    tried first (a `grasping.planner.Grasp`'s ``source``)."""
+    tried = Counter((a.grasp or {}).get("source", "?") for a in attempts)
+    held = Counter((a.grasp or {}).get("source", "?") for a in attempts if a.success)
+    return ", ".join(f"{s} {held[s]}/{n}" for s, n in tried.most_common()) or "none"
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from benchmarks.clutter import (
+    by_source,
     left_summary,
     round_standard_errors,
     rounds_json,
@@ -103,3 +104,14 @@ def test_left_summary_counts_unseen_and_failed_objects_by_category():
     assert left_summary(rounds) == ("3 objects, 1 unseen by the last perception, 1 tried and"
                                     " failed; bowl 2, mug 1")
     assert left_summary(rounds[2:]) == "nothing"
+
+
+def test_attempts_are_counted_by_grasp_source_most_tried_first():
+    def attempt(source, success):
+        return PickResult(0, "can", success, "" if success else "missed", success,
+                          grasp={"source": source})
+
+    attempts = [attempt("seen-top", True), attempt("seen-top", False), attempt("seen-top", False),
+                attempt("side", True), attempt("rim", False)]
+    assert by_source(attempts) == "seen-top 1/3, side 1/1, rim 0/1"
+    assert by_source([]) == "none"
