@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFilter, ImageFont
 
-from scenes.instance import ObjectInstance, Part, PartTexture
+from scenes.instance import ObjectInstance, Part, PartTexture, primitive_mesh
 
 STYLES = ("label", "photo", "logo")
 WORDS = ("ORGANIC", "FRESH", "COFFEE", "PREMIUM", "CLASSIC", "NATURAL", "ROAST", "TEA",
@@ -160,7 +160,7 @@ def write_foreign_object(category: str, seed: int, folder: str | Path,
     pieces = []
     for k, prim in enumerate(dressed.collision):
         name = f"collision_{k}.stl"
-        prim_mesh(prim).export(folder / name)
+        primitive_mesh(prim).export(folder / name)
         pieces.append(name)
     obj = {"category": category, "visual": "object.glb", "collision": pieces,
            "mass_kg": float(dressed.mass_kg)}
@@ -169,25 +169,3 @@ def write_foreign_object(category: str, seed: int, folder: str | Path,
     path = folder / "scene.json"
     path.write_text(json.dumps({"objects": [obj]}, indent=1))
     return path
-
-
-def prim_mesh(prim):
-    """A collision primitive (`scenes.instance.Primitive`) as a closed convex mesh in the
-    instance's canonical frame."""
-    import trimesh
-    from scipy.spatial.transform import Rotation
-
-    T = np.eye(4)
-    w, x, y, z = prim.quat
-    T[:3, :3] = Rotation.from_quat([x, y, z, w]).as_matrix()
-    T[:3, 3] = prim.pos
-    if prim.kind == "mesh":
-        return trimesh.convex.convex_hull(prim.vertices).apply_transform(T)
-    if prim.kind == "box":
-        return trimesh.creation.box(extents=2 * np.asarray(prim.size), transform=T)
-    radius, half = prim.size[:2]
-    if prim.kind == "cylinder":
-        return trimesh.creation.cylinder(radius=radius, height=2 * half, sections=24,
-                                         transform=T)
-    return trimesh.creation.capsule(radius=radius, height=2 * half,
-                                    count=[12, 12]).apply_transform(T)

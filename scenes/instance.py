@@ -173,3 +173,24 @@ def centred(category: str, seed: int, parts: list[Part], collision: list[Primiti
 def instance_rng(category: str, seed: int) -> np.random.Generator:
     """The generator of one instance's shape parameters; distinct per category."""
     return np.random.default_rng([int(seed), category_id(category)])
+
+
+def primitive_mesh(prim: Primitive) -> trimesh.Trimesh:
+    """A collision primitive as a closed convex mesh in the instance's canonical frame."""
+    import trimesh
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    w, x, y, z = prim.quat
+    T[:3, :3] = Rotation.from_quat([x, y, z, w]).as_matrix()
+    T[:3, 3] = prim.pos
+    if prim.kind == "mesh":
+        return trimesh.convex.convex_hull(prim.vertices).apply_transform(T)
+    if prim.kind == "box":
+        return trimesh.creation.box(extents=2 * np.asarray(prim.size), transform=T)
+    radius, half = prim.size[:2]
+    if prim.kind == "cylinder":
+        return trimesh.creation.cylinder(radius=radius, height=2 * half, sections=24,
+                                         transform=T)
+    return trimesh.creation.capsule(radius=radius, height=2 * half,
+                                    count=[12, 12]).apply_transform(T)
