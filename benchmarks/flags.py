@@ -71,7 +71,7 @@ def world_and_parallelism(args: argparse.Namespace, prog: str
     parallelism = parallelism_of(args, prog)
     masks = "detector masks" if args.masks == "detector" else "renderer masks (easier world)"
     if "oracle" in {name.partition("+")[0] for name in args.estimators.split(",")}:
-        masks += " (the oracle's rows: ground-truth poses, renderer masks)"
+        masks += " (the oracle's rows: ground-truth poses and shapes, renderer masks)"
     label = ", ".join([("textured" if flags.textures else "flat colours (easier world)"),
                        ("sensor noise" if flags.depth_noise else "perfect images (easier world)"),
                        masks])

@@ -33,6 +33,10 @@ class ObjectBelief:
     """Whether the points come from a mask that may spill over the object's outline onto a
     neighbour (the detector's): the seen top is then read off them less the spill
     (`seen_grasps.spill_free`)."""
+    shape_world: np.ndarray | None = None
+    """(M, 3) points on the object's whole surface, the side the camera does not see too
+    (world frame), where known (the oracle's: the simulated collision shape). The open
+    fingers keep off them without the graze allowed against the seen points."""
     failed_grasps: tuple[np.ndarray, ...] = ()
     """(4, 4) TCP poses already tried on this object that failed: not planned again."""
 

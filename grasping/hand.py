@@ -61,13 +61,19 @@ def lowest_z(box: Box) -> float:
     return float(centre[2] - np.sum(np.abs(R[2, :]) * half))
 
 
+def holds_points(box: Box, points: np.ndarray, margin: float = 0.0) -> bool:
+    """Whether any of the (N, 3) world ``points`` lies in the box grown by ``margin``."""
+    centre, R, half = box
+    local = (points - centre) @ R
+    return bool(np.any(np.all(np.abs(local) <= half + margin, axis=1)))
+
+
 def hits(box: Box, belief: ObjectBelief, margin: float) -> bool:
     """Whether a hand box (grown by ``margin``) meets an object: its observed points when
     there are some (a laptop's or a bowl's box is mostly empty space), else its box."""
     centre, R, half = box
     if belief.points_world is not None and len(belief.points_world):
-        local = (belief.points_world - centre) @ R
-        return bool(np.any(np.all(np.abs(local) <= half + margin, axis=1)))
+        return holds_points(box, belief.points_world, margin)
     T = belief.T_world_obj
     return boxes_overlap(centre, R, half + margin, T[:3, 3], T[:3, :3],
                          np.asarray(belief.size) / 2)

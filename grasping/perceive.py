@@ -22,6 +22,7 @@ from grasping.belief import ObjectBelief
 from grasping.detections import CLAIM_GROWTH_PX, assign_detections, over_pick_area
 from perception.estimation.perceive import FramePerception, perceive
 from perception.types import Detection
+from scenes.instance import primitive_mesh
 from sim.render import Frame
 from sim.world import World
 
@@ -49,19 +50,39 @@ class Perception:
 
 @dataclass
 class OracleEstimator:
-    """Ground-truth poses from the simulator: the labelled oracle baseline, never the demo."""
+    """Ground truth from the simulator: the labelled oracle baseline, never the demo. Each
+    belief holds the object's pose and size and its whole shape (points on its collision
+    geometry, the side the camera does not see too)."""
 
     world: World
     name: str = "oracle"
+    _shapes: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
 
     def beliefs(self, frame: Frame, seen: FramePerception) -> dict[int, ObjectBelief]:
         out = {}
         for i, obj in seen.objects.items():
             truth = self.world.objects[i]
-            out[i] = ObjectBelief(i, truth.category, self.world.T_world_obj(truth),
-                                  truth.instance.size.copy(), to_world(frame, obj.points),
-                                  seen_from=frame.T_world_cam[:3, 3].copy())
+            T = self.world.T_world_obj(truth)
+            if i not in self._shapes:
+                self._shapes[i] = surface_points(truth.instance)
+            out[i] = ObjectBelief(i, truth.category, T, truth.instance.size.copy(),
+                                  to_world(frame, obj.points),
+                                  seen_from=frame.T_world_cam[:3, 3].copy(),
+                                  shape_world=self._shapes[i] @ T[:3, :3].T + T[:3, 3])
         return out
+
+
+SHAPE_POINTS = 4000
+"""Points sampled on an object's collision geometry for the oracle's shape."""
+
+
+def surface_points(instance) -> np.ndarray:
+    """(`SHAPE_POINTS`, 3) points on an instance's collision pieces, canonical frame: where
+    the simulated object is, its hidden side too."""
+    import trimesh
+
+    mesh = trimesh.util.concatenate([primitive_mesh(p) for p in instance.collision])
+    return trimesh.sample.sample_surface(mesh, SHAPE_POINTS, seed=0)[0]
 
 
 def to_world(frame: Frame, points_cam: np.ndarray) -> np.ndarray:

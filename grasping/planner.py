@@ -24,7 +24,10 @@ T_world_obj, then kept only if
    in a pile touch, and a finger that comes down between two of them pushes
    them apart. The palm and the open
    fingers also clear the target's own observed points (the fingers come
-   down beside the feature, not on a lens, a grip or a handle);
+   down beside the feature, not on a lens, a grip or a handle), and where the
+   target's whole shape is known (`ObjectBelief.shape_world`, the oracle's) the
+   fingers keep off it all, its hidden side too: a finger that lands there holds
+   the hand short of its grasp (docs/decisions/pile-attempt-failures.md);
 4. IK reaches the pre-grasp and the grasp (mink, kinematics only), and the
    controller, following its straight moves to them, ends within 1 cm of each
    (``path_check``, `Episode.path_followed`). Where no
@@ -75,7 +78,7 @@ from grasping.belief import ObjectBelief, pose_confident
 from grasping.categories import canonical_grasps, grasps_of
 from grasping.grasp_poses import TOP_DOWN_COS, down_to_seen_top, levelled, upright_frame
 from grasping.grasps import GRIPPER_OPENING_M
-from grasping.hand import hand_boxes, hits, lowest_z, observed_width
+from grasping.hand import hand_boxes, hits, holds_points, lowest_z, observed_width
 from grasping.seen_grasps import SEEN_TOP, seen_top_grasps
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -298,6 +301,10 @@ def _clear(pose: np.ndarray, opening: float, target: ObjectBelief, others: list[
         # finger that only grazes it (an estimate a few mm off) slides down its side.
         if hits(boxes[0], target, 0.0) or any(hits(box, target, -config.finger_graze_m)
                                                for box in boxes[1:]):
+            return "target"
+        # Where the target's whole shape is known, the fingers keep off its hidden side too.
+        if target.shape_world is not None and any(
+                holds_points(box, target.shape_world) for box in boxes[1:]):
             return "target"
     return ""
 

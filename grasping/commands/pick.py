@@ -78,7 +78,7 @@ class Pick(SceneArgs, MaskFlags):
                 p, episode.frames, fps=fps, macro_block_size=8))
         if recorder:
             recorder.save(self.record)
-        label = " (ground-truth poses)" if self.estimator == "oracle" else ""
+        label = " (ground-truth poses and shapes)" if self.estimator == "oracle" else ""
         world = ", ".join([("textured" if self.textures else "flat colours"),
                            ("sensor noise" if self.depth_noise else "perfect images"),
                            f"{masks} masks"])

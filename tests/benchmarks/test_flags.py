@@ -28,4 +28,4 @@ def test_the_world_label_says_the_oracles_rows_read_ground_truth(estimators, say
     args.estimators = estimators
     label = world_and_parallelism(args, "bench")[2]
     assert label.startswith("textured, sensor noise, detector masks")
-    assert ("ground-truth poses, renderer masks" in label) == says_oracle
+    assert ("ground-truth poses and shapes, renderer masks" in label) == says_oracle

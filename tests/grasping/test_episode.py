@@ -44,13 +44,15 @@ def test_a_pick_is_scored_from_where_the_object_rests_at_the_attempt():
 
 
 class ShiftedOracle(OracleEstimator):
-    """Ground truth moved 6 cm sideways: every grasp closes beside its object."""
+    """Ground truth moved 6 cm sideways, the pose and the shape: every grasp closes beside
+    its object."""
 
     def beliefs(self, frame, ids):
         out = super().beliefs(frame, ids)
         for b in out.values():
             b.T_world_obj = b.T_world_obj.copy()
             b.T_world_obj[1, 3] += 0.06
+            b.shape_world = b.shape_world + [0.0, 0.06, 0.0]
         return out
 
 

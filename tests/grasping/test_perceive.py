@@ -94,3 +94,24 @@ def test_a_frame_perceived_names_its_masks_and_marks_a_category_taken_for_anothe
     parked = perceive_frame(frame, world, OracleEstimator(world), parked={0})
     assert parked.summary["masks"] == "ground truth (oracle)" and list(parked.beliefs) == [1]
     assert parked.raw[1]["reason"] == "oracle" and parked.beliefs[1].category == "can"
+
+
+def test_the_oracle_knows_each_objects_whole_shape_the_hidden_side_too():
+    from sim.render import FrameRenderer
+
+    world = World.from_layout(2, 1, categories=("bottle",), config=WorldConfig(look_seed=2))
+    renderer = FrameRenderer(world)
+    frame = renderer.render()
+    renderer.close()
+    (belief,) = perceive_frame(frame, world, OracleEstimator(world)).beliefs.values()
+    T, size = belief.T_world_obj, belief.size
+    local = (belief.shape_world - T[:3, 3]) @ T[:3, :3]
+    # On the object: within its box, and reaching the box's faces on every side (the seen
+    # points show only the side facing the camera).
+    assert np.all(np.abs(local) <= size / 2 + 0.003)
+    np.testing.assert_allclose(local.max(0) - local.min(0), size, atol=0.006)
+    seen = (belief.points_world - T[:3, 3]) @ T[:3, :3]
+    towards_camera = (belief.seen_from - T[:3, 3]) @ T[:3, :3]
+    depth_seen = seen @ towards_camera / np.linalg.norm(towards_camera)
+    depth_shape = local @ towards_camera / np.linalg.norm(towards_camera)
+    assert depth_shape.min() < depth_seen.min() - 0.02  # its far side, which no camera saw

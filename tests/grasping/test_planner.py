@@ -137,6 +137,33 @@ def test_open_fingers_must_land_beside_the_target_not_on_it():
     assert not any(g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99 for g in blocked)
 
 
+def test_open_fingers_keep_off_the_hidden_side_of_a_target_whose_shape_is_known():
+    can = cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12)
+    size = np.array([0.054, 0.12, 0.054])
+    # A knob at +y the camera did not see, reaching 3 mm into where a finger closing along
+    # y comes down: no seen point shows it, and against seen points that depth is a graze.
+    rng = np.random.default_rng(1)
+    knob = rng.uniform([0.49, 0.036, 0.06], [0.51, 0.043, 0.11], (400, 3))
+
+    def along_y(shape):
+        belief = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size, can,
+                              shape_world=shape)
+        return [g for g in candidate_grasps(belief, [], HOME)
+                if g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99]
+
+    def slides(grasps):  # along the closing axis, from the can's axis (m)
+        return {round(float(g.T_world_tcp[1, 3]), 3) for g in grasps}
+
+    assert slides(along_y(None)) == slides(along_y(can)) == {0.0}
+    # Known, the knob slides the grasp 5 mm toward +y, its finger out past the knob's end
+    # (`CLOSING_SHIFTS_M`).
+    assert slides(along_y(np.concatenate([can, knob]))) == {0.005}
+    grazed = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), size,
+                          np.concatenate([can, knob]))
+    assert slides([g for g in candidate_grasps(grazed, [], HOME)
+                   if g.source == "top" and abs(g.T_world_tcp[1, 1]) > 0.99]) == {0.0}
+
+
 def test_a_finger_may_press_a_neighbour_aside_but_not_come_down_into_it():
     can = ObjectBelief(0, "can", upright(0.5, 0.0, 0.0, 0.06), np.array([0.054, 0.12, 0.054]),
                        cylinder_points([0.5, 0.0, 0.0], 0.027, 0.12))
