@@ -56,7 +56,8 @@ class OracleEstimator:
 
     world: World
     name: str = "oracle"
-    _shapes: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
+    _shapes: dict[int, np.ndarray] = field(default_factory=dict, init=False, repr=False)
+    """Each object's surface points, canonical frame, sampled once."""
 
     def beliefs(self, frame: Frame, seen: FramePerception) -> dict[int, ObjectBelief]:
         out = {}
